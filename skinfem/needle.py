@@ -1,0 +1,96 @@
+"""Rigid needle shapes as analytic signed distances, and the needle's prescribed motion.
+
+Needle-local coordinates: rho >= 0 is the distance from the needle axis, zeta the height above the tip (the lowest
+point). The signed distance is > 0 outside the needle, < 0 inside, in mm. Each shape is written once against a small
+set of operations, so the same formula serves UFL (forms) and numpy (post-processing and tests).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from types import SimpleNamespace
+
+import numpy as np
+import ufl
+
+NUMPY = SimpleNamespace(sqrt=np.sqrt, where=np.where, max=np.maximum, And=np.logical_and, lt=np.less, gt=np.greater)
+UFL = SimpleNamespace(sqrt=ufl.sqrt, where=ufl.conditional, max=ufl.max_value, And=ufl.And, lt=ufl.lt, gt=ufl.gt)
+
+
+@dataclass(frozen=True)
+class RoundedCone:
+    """Cone with a spherical tip of radius ``tip_radius`` tangent to the flanks; the flanks pass through the base
+    circle of radius ``base_radius`` at ``length`` above the tip (mm)."""
+
+    tip_radius: float
+    base_radius: float
+    length: float
+
+    @property
+    def half_angle(self) -> float:
+        """Flank half-angle (rad): the flank is the tangent from the base rim to the tip sphere."""
+        R, Rb, L = self.tip_radius, self.base_radius, self.length
+        d = math.hypot(Rb, L - R)
+        return math.atan2(Rb, L - R) - math.asin(R / d)
+
+    def sdf(self, rho, zeta, ops=UFL, r2=None):
+        """Signed distance; ``r2`` (optional) is rho^2 computed without a square root."""
+        R, th = self.tip_radius, self.half_angle
+        r2 = rho * rho if r2 is None else r2
+        sphere = ops.sqrt(r2 + (zeta - R) ** 2) - R
+        apex = R - R / math.sin(th)
+        flank = rho * math.cos(th) - (zeta - apex) * math.sin(th)
+        in_cap = ops.lt(rho * math.sin(th) + (zeta - R) * math.cos(th), 0.0)
+        return ops.where(in_cap, sphere, flank)
+
+    def contact_radius_at(self, depth: float) -> float:
+        """Radius (mm) where the undeformed surface meets the needle when its tip is ``depth`` below it."""
+        R, th = self.tip_radius, self.half_angle
+        if depth <= R * (1.0 - math.sin(th)):
+            return math.sqrt(max(0.0, 2.0 * R * depth - depth * depth))
+        return (depth - (R - R / math.sin(th))) * math.tan(th)
+
+
+@dataclass(frozen=True)
+class Frustum:
+    """Truncated cone: flat tip of radius ``tip_radius``, flanks reaching ``base_radius`` at ``length`` (mm)."""
+
+    tip_radius: float
+    base_radius: float
+    length: float
+
+    @property
+    def half_angle(self) -> float:
+        return math.atan2(self.base_radius - self.tip_radius, self.length)
+
+    def sdf(self, rho, zeta, ops=UFL, r2=None):
+        a, th = self.tip_radius, self.half_angle
+        flank = (rho - a) * math.cos(th) - zeta * math.sin(th)
+        corner_dist = ops.sqrt((rho - a) ** 2 + zeta**2)
+        corner = ops.And(ops.gt(rho, a), ops.And(ops.lt(zeta, 0.0),
+                                                  ops.lt((rho - a) * math.sin(th) + zeta * math.cos(th), 0.0)))
+        return ops.where(corner, corner_dist, ops.max(-zeta, flank))
+
+    def contact_radius_at(self, depth: float) -> float:
+        return self.tip_radius + depth * math.tan(self.half_angle)
+
+
+def make_needle(needle) -> RoundedCone | Frustum:
+    """Shape from a :class:`skinfem.scene.Needle`."""
+    cls = {"rounded-cone": RoundedCone, "frustum": Frustum}[needle.shape]
+    return cls(needle.tip_radius_mm, needle.base_radius_mm, needle.length_mm)
+
+
+def signed_distance(shape, x, tip_height, kind: str, ops=UFL):
+    """Signed distance of the current points ``x`` (2D (r|x, z) or 3D (x, y, z)) from the needle whose tip is at
+    height ``tip_height`` on the axis."""
+    if kind == "3d":
+        r2 = x[0] ** 2 + x[1] ** 2
+        rho = ops.sqrt(r2 + 1e-18)
+        zeta = x[2] - tip_height
+    else:
+        rho = x[0] if ops is UFL else np.abs(x[0])
+        r2 = rho * rho
+        zeta = x[1] - tip_height
+    return shape.sdf(rho, zeta, ops=ops, r2=r2)

@@ -1,0 +1,85 @@
+"""Implicit dynamics: Newmark average acceleration and Chung-Hulbert generalized-alpha on the same energy.
+
+Residual at the alpha-levels: M a_{n+1-am} + dPi(u_{n+1-af}) = 0 with
+u_{n+1-af} = (1-af) u_{n+1} + af u_n, a_{n+1-am} = (1-am) a_{n+1} + am a_n and the Newmark updates
+a_{n+1} = (u_{n+1} - u_n - dt v_n)/(beta dt^2) - (1/(2 beta) - 1) a_n, v_{n+1} = v_n + dt((1-gamma) a_n + gamma a_{n+1}).
+Generalized-alpha with spectral radius rho_inf: am = (2 rho - 1)/(rho + 1), af = rho/(rho + 1),
+gamma = 1/2 - am + af, beta = (1 - am + af)^2/4 (second order, unconditionally stable, high modes damped).
+Newmark: am = af = 0, beta = 1/4, gamma = 1/2 (no numerical dissipation). The loading is evaluated at
+t_{n+1-af}, and so are the reported forces: that is where the balance of momentum holds.
+"""
+
+from __future__ import annotations
+
+import dolfinx
+import ufl
+
+from .solver import NonlinearSolver
+from .stepping import Stepper
+
+
+def parameters(scheme: str, rho_inf: float = 1.0) -> dict[str, float]:
+    if scheme == "newmark":
+        return dict(am=0.0, af=0.0, beta=0.25, gamma=0.5)
+    if scheme == "generalized-alpha":
+        am = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0)
+        af = rho_inf / (rho_inf + 1.0)
+        return dict(am=am, af=af, gamma=0.5 - am + af, beta=0.25 * (1.0 - am + af) ** 2)
+    raise ValueError(f"scheme = {scheme!r}: allowed 'newmark' or 'generalized-alpha'")
+
+
+class GeneralizedAlpha(Stepper):
+    """``energy(w)`` potential energy form of a displacement expression, ``mass(a, v)`` the mass form,
+    ``set_time(t)`` moves the loading to time t. ``self.u_alpha`` is the displacement at the alpha-level."""
+
+    def __init__(self, u: dolfinx.fem.Function, energy, mass, bcs, set_time, scheme: str = "newmark",
+                 rho_inf: float = 1.0, solver_options: dict | None = None, **kw):
+        V = u.function_space
+        p = parameters(scheme, rho_inf)
+        self.am, self.af, self.beta, self.gamma = p["am"], p["af"], p["beta"], p["gamma"]
+        self.u, self.set_time = u, set_time
+        self.u_n = dolfinx.fem.Function(V, name="u_n")
+        self.v_n = dolfinx.fem.Function(V, name="velocity")
+        self.a_n = dolfinx.fem.Function(V, name="acceleration")
+        msh = V.mesh
+        self.dt = dolfinx.fem.Constant(msh, 1.0)
+        dt, b, g = self.dt, self.beta, self.gamma
+        self.a_new = (u - self.u_n - dt * self.v_n) / (b * dt**2) - (1.0 / (2.0 * b) - 1.0) * self.a_n
+        self.v_new = self.v_n + dt * ((1.0 - g) * self.a_n + g * self.a_new)
+        self.u_alpha = (1.0 - self.af) * u + self.af * self.u_n
+        a_alpha = (1.0 - self.am) * self.a_new + self.am * self.a_n
+        v, du = ufl.TestFunction(V), ufl.TrialFunction(V)
+        F = mass(a_alpha, v) + ufl.derivative(energy(self.u_alpha), u, v) / (1.0 - self.af)
+        self.solver = NonlinearSolver(F, ufl.derivative(F, u, du), u, bcs, solver_options, **kw)
+        self.kinetic_form = dolfinx.fem.form(0.5 * mass(self.v_n, self.v_n))
+        self.u_alpha_out = dolfinx.fem.Function(V, name="displacement_alpha")
+        self._saved = [f.x.array.copy() for f in (u, self.u_n, self.v_n, self.a_n)]
+
+    def save(self):
+        for s, f in zip(self._saved, (self.u, self.u_n, self.v_n, self.a_n)):
+            s[:] = f.x.array
+
+    def restore(self):
+        for s, f in zip(self._saved, (self.u, self.u_n, self.v_n, self.a_n)):
+            f.x.array[:] = s
+
+    def predict(self, t, dt):
+        self.dt.value = dt
+        # constant-acceleration predictor: u = u_n + dt v_n + dt^2/2 a_n
+        self.u.x.array[:] = self.u_n.x.array + dt * self.v_n.x.array + 0.5 * dt * dt * self.a_n.x.array
+        self.set_time(t + (1.0 - self.af) * dt)
+
+    def solve(self, t, dt):
+        return self.solver.solve()
+
+    def accept(self, t, dt):
+        """Newmark update of v and a at t_{n+1} (dof-wise, exact for Lagrange elements). ``u_alpha_out`` keeps the
+        step's alpha-level displacement, where forces balance."""
+        u, un, vn, an = self.u.x.array, self.u_n.x.array, self.v_n.x.array, self.a_n.x.array
+        b, g = self.beta, self.gamma
+        a_new = (u - un - dt * vn) / (b * dt * dt) - (1.0 / (2.0 * b) - 1.0) * an
+        v_new = vn + dt * ((1.0 - g) * an + g * a_new)
+        self.u_alpha_out.x.array[:] = (1.0 - self.af) * u + self.af * un
+        un[:] = u
+        vn[:] = v_new
+        an[:] = a_new

@@ -1,0 +1,90 @@
+"""Run outputs: history.csv (one row per converged step, flushed as it goes), fields.xdmf (P1 time series for
+ParaView), the force-depth plot, and a copy of the resolved scene.
+
+Units in every file: mm, N, MPa, s (column names carry them)."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import dolfinx
+import numpy as np
+from mpi4py import MPI
+
+
+class History:
+    """CSV history written by rank 0; each row flushed, so a run that stops early leaves a readable file."""
+
+    def __init__(self, path: Path, columns: list[str], comm: MPI.Comm):
+        self.columns, self.rank = columns, comm.rank
+        self.rows: list[dict] = []
+        if self.rank == 0:
+            self._f = open(path, "w", newline="")
+            self._w = csv.DictWriter(self._f, fieldnames=columns)
+            self._w.writeheader()
+            self._f.flush()
+
+    def append(self, row: dict) -> None:
+        self.rows.append(row)
+        if self.rank == 0:
+            self._w.writerow({k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in row.items()})
+            self._f.flush()
+
+    def close(self) -> None:
+        if self.rank == 0:
+            self._f.close()
+
+
+class Fields:
+    """XDMF time series of P1/DG0 fields on the mesh: displacement, von Mises stress, layer tag, contact pressure."""
+
+    def __init__(self, path: Path, problem):
+        msh = problem.model.mesh
+        self.xdmf = dolfinx.io.XDMFFile(msh.comm, str(path), "w")
+        self.xdmf.write_mesh(msh)
+        gdim = msh.geometry.dim
+        P1v = dolfinx.fem.functionspace(msh, ("Lagrange", 1, (gdim,)))
+        DG0 = dolfinx.fem.functionspace(msh, ("DG", 0))
+        self.u1 = dolfinx.fem.Function(P1v, name="displacement_mm")
+        self.vm = dolfinx.fem.Function(DG0, name="von_mises_MPa")
+        self.layer = dolfinx.fem.Function(DG0, name="layer")
+        self.pressure = dolfinx.fem.Function(dolfinx.fem.functionspace(msh, ("Lagrange", 1)),
+                                             name="contact_pressure_MPa")
+        ct = problem.model.cell_tags
+        self.layer.x.array[ct.indices] = (ct.values // 10 - 1).astype(float)
+        self.layer.x.scatter_forward()
+        self.problem = problem
+
+    def write(self, t: float, u, vm_cells: np.ndarray) -> None:
+        self.u1.interpolate(u)
+        self.vm.x.array[: vm_cells.size] = vm_cells
+        self.vm.x.scatter_forward()
+        p = self.problem
+        expr = dolfinx.fem.Expression(p.contact.pressure(p.kin.position(u)),
+                                      self.pressure.function_space.element.interpolation_points())
+        self.pressure.interpolate(expr)
+        for f in (self.u1, self.vm, self.layer, self.pressure):
+            self.xdmf.write_function(f, t)
+
+    def close(self) -> None:
+        self.xdmf.close()
+
+
+def force_depth_plot(rows: list[dict], path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    d = [r["needle_depth_mm"] * 1e3 for r in rows]
+    f = [r["reaction_force_N"] * 1e3 for r in rows]
+    fig, ax = plt.subplots(figsize=(5, 3.6), dpi=120)
+    ax.plot(d, f, "o-", ms=3)
+    ax.set_xlabel("needle tip depth below the undeformed surface (um)")
+    ax.set_ylabel("reaction force on the needle (mN)")
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)

@@ -1,0 +1,123 @@
+"""The indentation problem of a scene on a tagged model: function space, energy, boundary conditions, and the
+functionals a run reports (needle force, reactions, contact area, stresses).
+
+The energy is a function of a displacement *expression* w, so the same terms serve the quasi-static residual
+(w = u) and the generalized-alpha one (w = (1 - alpha_f) u + alpha_f u_n).
+"""
+
+from __future__ import annotations
+
+import dolfinx
+import dolfinx.fem.petsc
+import numpy as np
+import ufl
+from mpi4py import MPI
+
+from . import ogden
+from .contact import PenaltyContact
+from .kinematics import Kinematics
+from .mesh import FACETS, Model, layer_tag
+from .needle import NUMPY, make_needle, signed_distance
+
+
+class Problem:
+    def __init__(self, scene, model: Model):
+        self.scene, self.model = scene, model
+        msh = model.mesh
+        self.gdim = msh.geometry.dim
+        deg = scene.mesh.degree
+        self.V = dolfinx.fem.functionspace(msh, ("Lagrange", deg, (self.gdim,)))
+        self.u = dolfinx.fem.Function(self.V, name="displacement")
+        self.kin = Kinematics(model.kind, ufl.SpatialCoordinate(msh))
+        self.w = self.kin.weight()
+        self.axis = self.gdim - 1
+        self.tip = dolfinx.fem.Constant(msh, float(scene.needle.initial_gap_mm))
+        self.shape = make_needle(scene.needle)
+        self.contact = PenaltyContact(self.shape, model.kind, scene.penalty(), self.tip)
+        self.q_dev = 2 * deg
+        self.q_vol = max(2 * deg - 2, 1) if deg > 1 else 1
+        self.dx = ufl.Measure("dx", domain=msh, subdomain_data=model.cell_tags)
+        self.ds = ufl.Measure("ds", domain=msh, subdomain_data=model.facet_tags)
+        self.ds_top = self.ds(FACETS["top"], metadata={"quadrature_degree": 2 * deg + 2})
+        self.layers = scene.skin.layers
+        self.bcs = self._boundary_conditions()
+
+    # -- energy ---------------------------------------------------------------------------------------------------
+    def layer_dx(self, i: int, degree: int):
+        return self.dx((layer_tag(i), layer_tag(i, True)), metadata={"quadrature_degree": degree})
+
+    def elastic_energy(self, w):
+        """Strain energy (mJ = N mm) of the displacement expression w."""
+        F = self.kin.F(w)
+        total = 0
+        for i, layer in enumerate(self.layers):
+            W_iso, U = ogden.split_energy(F, layer.mu_MPa, layer.alpha, layer.bulk_modulus)
+            total += W_iso * self.w * self.layer_dx(i, self.q_dev) + U * self.w * self.layer_dx(i, self.q_vol)
+        return total
+
+    def contact_energy(self, w):
+        return self.contact.energy_density(self.kin.position(w)) * self.w * self.ds_top
+
+    def energy(self, w):
+        return self.elastic_energy(w) + self.contact_energy(w)
+
+    def mass(self, a, v):
+        """Consistent mass form: integral of rho a.v (t/mm^3 x mm/s^2 x mm = N mm... per unit v)."""
+        return sum(layer.density_t_per_mm3 * ufl.inner(a, v) * self.w * self.layer_dx(i, 2 * self.scene.mesh.degree)
+                   for i, layer in enumerate(self.layers))
+
+    def set_time(self, t: float) -> None:
+        """Move the needle to its prescribed position at time t (s)."""
+        self.tip.value = self.scene.needle.initial_gap_mm - self.scene.motion.travel(t)
+
+    # -- boundary conditions --------------------------------------------------------------------------------------
+    def _boundary_conditions(self):
+        ft, V, fdim = self.model.facet_tags, self.V, self.model.mesh.topology.dim - 1
+        zero = np.zeros(self.gdim, dtype=dolfinx.default_scalar_type)
+        fixed = np.concatenate([ft.find(FACETS["bottom"]), ft.find(FACETS["lateral"])]).astype(np.int32)
+        bcs = [dolfinx.fem.dirichletbc(zero, dolfinx.fem.locate_dofs_topological(V, fdim, fixed), V)]
+        for comp, names in ((0, ("sym_x", "crack_x")), (1, ("sym_y", "crack_y"))):
+            present = [n for n in names if n in self.model.symmetry]
+            if not present:
+                continue
+            facets = np.concatenate([ft.find(FACETS[n]) for n in present]).astype(np.int32)
+            Vc = V.sub(comp)
+            dofs = dolfinx.fem.locate_dofs_topological(Vc, fdim, facets)
+            bcs.append(dolfinx.fem.dirichletbc(dolfinx.default_scalar_type(0.0), dofs, Vc))
+        self.fixed_facets = fixed
+        return bcs
+
+    # -- reported quantities --------------------------------------------------------------------------------------
+    def force_form(self, w):
+        """Axial force on the needle (N, + = resisting insertion), as a scalar form of displacement expression w."""
+        return self.contact.needle_force_density(self.kin.position(w), self.axis) * self.w * self.ds_top
+
+    def contact_area_form(self, w):
+        g = self.contact.gap(self.kin.position(w))
+        return ufl.conditional(ufl.lt(g, 0.0), 1.0, 0.0) * self.w * self.ds_top
+
+    def max_penetration(self, u) -> float:
+        """Largest penetration (mm) of the top-surface nodes into the needle (0 if none)."""
+        if not hasattr(self, "_top_dofs"):
+            fdim = self.model.mesh.topology.dim - 1
+            self._top_dofs = dolfinx.fem.locate_dofs_topological(
+                self.V, fdim, self.model.facet_tags.find(FACETS["top"]))
+            self._top_X = self.V.tabulate_dof_coordinates()[self._top_dofs, : self.gdim]
+        bs = self.gdim
+        disp = u.x.array.reshape(-1, bs)[self._top_dofs]
+        x = (self._top_X + disp).T
+        g = signed_distance(self.shape, x, float(self.tip.value), self.model.kind, ops=NUMPY)
+        local = float(-np.min(g)) if g.size else 0.0
+        return max(0.0, self.model.mesh.comm.allreduce(local, op=MPI.MAX))
+
+    def stress_expression(self, w):
+        """(von Mises stress (MPa), det F) per layer, as UFL expressions: list of (vm_i, J)."""
+        F = self.kin.F(w)
+        return [ogden.von_mises(ogden.cauchy_stress(F, layer.mu_MPa, layer.alpha, layer.bulk_modulus))
+                for layer in self.layers], ufl.det(F)
+
+
+def assemble_scalar(form) -> float:
+    """Globally summed value of a compiled scalar form."""
+    comm = form.mesh.comm
+    return comm.allreduce(dolfinx.fem.assemble_scalar(form), op=MPI.SUM)

@@ -1,0 +1,44 @@
+"""Quasi-static stepping: equilibrium of the total energy at each time, the needle position a function of time.
+
+The start of each step is predicted by linear extrapolation of the last two converged states."""
+
+from __future__ import annotations
+
+import dolfinx
+import ufl
+
+from .solver import NonlinearSolver
+from .stepping import Stepper
+
+
+class QuasiStatic(Stepper):
+    """``energy(w)``: total potential energy form of the displacement expression w; ``set_time(t)`` moves the
+    loading (needle) to time t."""
+
+    def __init__(self, u: dolfinx.fem.Function, energy, bcs, set_time, solver_options: dict | None = None, **kw):
+        V = u.function_space
+        self.u, self.set_time = u, set_time
+        v, du = ufl.TestFunction(V), ufl.TrialFunction(V)
+        F = ufl.derivative(energy(u), u, v)
+        self.solver = NonlinearSolver(F, ufl.derivative(F, u, du), u, bcs, solver_options, **kw)
+        self.u_prev = u.x.array.copy()  # previous converged state (for the predictor)
+        self._saved = u.x.array.copy()
+        self.dt_prev = None
+
+    def save(self):
+        self._saved[:] = self.u.x.array
+
+    def restore(self):
+        self.u.x.array[:] = self._saved
+
+    def predict(self, t, dt):
+        if self.dt_prev:
+            self.u.x.array[:] = self._saved + (dt / self.dt_prev) * (self._saved - self.u_prev)
+        self.set_time(t + dt)
+
+    def solve(self, t, dt):
+        return self.solver.solve()
+
+    def accept(self, t, dt):
+        self.u_prev[:] = self._saved
+        self.dt_prev = dt

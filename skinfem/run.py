@@ -1,0 +1,210 @@
+"""Wire a validated scene to a run: mesh -> problem -> stepper -> outputs.
+
+``run(scene, out)`` writes into ``out``: ``scene.toml`` (resolved scene), ``history.csv``, ``fields.xdmf``,
+``force_depth.png``, ``deformed.png``. A run whose stepper cannot go on raises :class:`RunError` after closing
+every file, so what was written stays readable.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import basix
+import dolfinx
+import dolfinx.fem.petsc
+import numpy as np
+import ufl
+from mpi4py import MPI
+
+from . import mesh as meshing
+from .newmark import GeneralizedAlpha
+from .output import Fields, History, force_depth_plot
+from .problem import Problem, assemble_scalar
+from .quasistatic import QuasiStatic
+from .stepping import SteppingError, TimeControl
+
+
+class RunError(RuntimeError):
+    """A run that stopped before its end time; the history up to ``t`` is in the output folder."""
+
+
+@dataclass
+class RunResult:
+    rows: list[dict]
+    dofs: int
+    steps: int
+    newton: int
+    krylov: int
+    cutbacks: int
+    wall: float
+    out: Path | None
+
+
+class Monitor:
+    """Evaluates the reported quantities of a converged step."""
+
+    def __init__(self, problem: Problem, w):
+        self.p = problem
+        msh = problem.model.mesh
+        self.force = dolfinx.fem.form(problem.force_form(w))
+        self.area = dolfinx.fem.form(problem.contact_area_form(w))
+        v = ufl.TestFunction(problem.V)
+        self.f_int = dolfinx.fem.form(ufl.derivative(problem.elastic_energy(problem.u), problem.u, v))
+        self.f_vec = dolfinx.fem.petsc.create_vector(self.f_int)
+        Vz = problem.V.sub(problem.axis)
+        fdim = msh.topology.dim - 1
+        dofs = dolfinx.fem.locate_dofs_topological(Vz, fdim, problem.fixed_facets)
+        nown = problem.V.dofmap.index_map.size_local * problem.V.dofmap.index_map_bs
+        self.fixed_z = dofs[dofs < nown]
+        cell = msh.basix_cell()
+        pts, _ = basix.make_quadrature(cell, 2)
+        vms, J = problem.stress_expression(w)
+        self.vm_exprs = [dolfinx.fem.Expression(vm, pts) for vm in vms]
+        self.J_expr = dolfinx.fem.Expression(J, pts)
+        ncell = msh.topology.index_map(msh.topology.dim).size_local
+        self.layer_cells = [c[c < ncell].astype(np.int32) for c in
+                            (problem.model.layer_cells(i) for i in range(len(problem.layers)))]
+        self.ncell = ncell
+
+    def stresses(self):
+        """(max von Mises per layer, per-cell mean von Mises, min det F) over this rank's cells, reduced."""
+        comm = self.p.model.mesh.comm
+        msh = self.p.model.mesh
+        vm_cells = np.zeros(self.ncell)
+        vmax, jmin = [], np.inf
+        for expr, cells in zip(self.vm_exprs, self.layer_cells):
+            vals = expr.eval(msh, cells).reshape(cells.size, -1) if cells.size else np.zeros((0, 1))
+            vm_cells[cells] = vals.mean(axis=1) if cells.size else 0.0
+            vmax.append(comm.allreduce(float(vals.max()) if vals.size else 0.0, op=MPI.MAX))
+            if cells.size:
+                jmin = min(jmin, float(self.J_expr.eval(msh, cells).min()))
+        return vmax, vm_cells, comm.allreduce(jmin, op=MPI.MIN)
+
+    def support_reaction(self) -> float:
+        """Axial force of the fixed supports on the skin (N); balances the needle force at equilibrium."""
+        with self.f_vec.localForm() as fl:
+            fl.set(0.0)
+        dolfinx.fem.petsc.assemble_vector(self.f_vec, self.f_int)
+        self.f_vec.ghostUpdate(addv=1, mode=1)  # ADD_VALUES, REVERSE
+        local = float(self.f_vec.array_r[self.fixed_z].sum())
+        return self.p.model.mesh.comm.allreduce(local, op=MPI.SUM)
+
+
+def time_control(scene) -> TimeControl:
+    s, end = scene.solver, scene.motion.end_time
+    dt0 = s.dt_initial_s or end / 25.0
+    dt_max = s.dt_max_s or end / 10.0
+    outs = []
+    if scene.output.interval_s:
+        outs = list(np.arange(scene.output.interval_s, end * (1 + 1e-12), scene.output.interval_s))
+    return TimeControl(end=end, dt_initial=dt0, dt_min=s.dt_min_s, dt_max=dt_max, max_cutbacks=s.max_cutbacks,
+                       easy_iterations=s.easy_iterations, output_times=outs)
+
+
+def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, log=None) -> RunResult:
+    """Run ``scene``; write outputs into ``out`` (None: compute only, return the history rows)."""
+    t_start = time.perf_counter()
+    say = log or (lambda msg: print(msg, flush=True) if comm.rank == 0 else None)
+    out = Path(out) if out is not None else None
+    if out is not None and comm.rank == 0:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "scene.toml").write_text(scene.to_toml())
+    comm.barrier()
+    model = meshing.build(scene, comm)
+    problem = Problem(scene, model)
+    dofs = problem.V.dofmap.index_map.size_global * problem.V.dofmap.index_map_bs
+    sv = scene.solver
+    kw = dict(solver_options=dict(sv.petsc_options), rtol=sv.rtol, atol=sv.atol, max_it=sv.max_iterations)
+    if sv.analysis == "quasi-static":
+        stepper = QuasiStatic(problem.u, problem.energy, problem.bcs, problem.set_time, **kw)
+        w = problem.u
+    else:
+        stepper = GeneralizedAlpha(problem.u, problem.energy, problem.mass, problem.bcs, problem.set_time,
+                                   scheme=sv.scheme, rho_inf=sv.rho_infinity, **kw)
+        w = stepper.u_alpha_out
+    monitor = Monitor(problem, w)
+    names = problem.model.layer_names
+    columns = (["time_s", "needle_travel_mm", "needle_depth_mm", "reaction_force_N", "support_reaction_N",
+                "contact_area_mm2", "max_penetration_mm"] + [f"max_von_mises_MPa_{n}" for n in names]
+               + ["min_det_F", "newton_iterations", "krylov_iterations", "cutbacks", "dt_s", "wall_s"])
+    history = History(out / "history.csv", columns, comm) if out is not None else _Memory(columns)
+    fields = Fields(out / "fields.xdmf", problem) if (out is not None and scene.output.xdmf) else None
+    say(f"skinfem: {scene.skin.model} model, {dofs} DOFs, P{scene.mesh.degree}, {sv.analysis}, "
+        f"penalty {scene.penalty():.3g} N/mm^3, to t = {scene.motion.end_time:.4g} s")
+    totals = dict(newton=0, krylov=0, cutbacks=0)
+    last_vm = [None]
+
+    def on_step(info):
+        t_eval = info.time if sv.analysis == "quasi-static" else info.time - stepper.af * info.dt
+        travel = scene.motion.travel(t_eval)
+        vmax, vm_cells, jmin = monitor.stresses()
+        row = dict(time_s=info.time, needle_travel_mm=travel,
+                   needle_depth_mm=travel - scene.needle.initial_gap_mm,
+                   reaction_force_N=assemble_scalar(monitor.force),
+                   support_reaction_N=monitor.support_reaction(),
+                   contact_area_mm2=assemble_scalar(monitor.area),
+                   max_penetration_mm=problem.max_penetration(w))
+        row.update({f"max_von_mises_MPa_{n}": v for n, v in zip(names, vmax)})
+        row.update(min_det_F=jmin, newton_iterations=info.newton, krylov_iterations=info.krylov,
+                   cutbacks=info.cutbacks, dt_s=info.dt, wall_s=time.perf_counter() - t_start)
+        history.append(row)
+        for k in totals:
+            totals[k] += {"newton": info.newton, "krylov": info.krylov, "cutbacks": info.cutbacks}[k]
+        last_vm[0] = vm_cells
+        if fields is not None and info.output:
+            fields.write(info.time, problem.u, vm_cells)
+        say(f"  step {info.step:4d}  t = {info.time:.5g} s  depth = {row['needle_depth_mm'] * 1e3:7.2f} um  "
+            f"F = {row['reaction_force_N'] * 1e3:9.4f} mN  Newton {info.newton}  cutbacks {info.cutbacks}")
+
+    failure = None
+    try:
+        stepper.run(time_control(scene), on_step)
+    except SteppingError as err:
+        failure = err
+    finally:
+        history.close()
+        if fields is not None:
+            fields.close()
+    rows = history.rows
+    if out is not None and rows and comm.rank == 0 and scene.output.plots:
+        force_depth_plot(rows, out / "force_depth.png", scene.title)
+    if out is not None and rows and scene.output.render and last_vm[0] is not None:
+        _render(problem, last_vm[0], out / "deformed.png", scene.title, say)
+    result = RunResult(rows, dofs, len(rows), totals["newton"], totals["krylov"], totals["cutbacks"],
+                       time.perf_counter() - t_start, out)
+    if failure is not None:
+        where = f"; history up to t = {failure.t:.6g} s is in {out}" if out is not None else ""
+        raise RunError(f"run stopped at t = {failure.t:.6g} s (depth "
+                       f"{(scene.motion.travel(failure.t) - scene.needle.initial_gap_mm) * 1e3:.2f} um): "
+                       f"{failure}{where}") from failure
+    say(f"skinfem: done, {len(rows)} steps, {totals['newton']} Newton iterations, {totals['cutbacks']} cutbacks, "
+        f"{result.wall:.1f} s")
+    return result
+
+
+class _Memory:
+    def __init__(self, columns):
+        self.rows = []
+
+    def append(self, row):
+        self.rows.append(row)
+
+    def close(self):
+        pass
+
+
+def _render(problem, vm_cells, path, title, say) -> None:
+    msh = problem.model.mesh
+    if msh.comm.size > 1:
+        say("skinfem: deformed.png is rendered by serial runs only (open fields.xdmf in ParaView)")
+        return
+    from .render import deformed_png
+
+    u1 = dolfinx.fem.Function(dolfinx.fem.functionspace(msh, ("Lagrange", 1, (msh.geometry.dim,))))
+    u1.interpolate(problem.u)
+    try:
+        deformed_png(u1, vm_cells, path, title)
+    except Exception as err:  # a picture must not cost the run; say why it is missing
+        say(f"skinfem: deformed.png not written: {err}")

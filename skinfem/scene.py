@@ -1,0 +1,401 @@
+"""Scene: the validated, frozen description of one simulation.
+
+A scene is a TOML file. Every quantity carries its unit in its name (``_mm``, ``_MPa``, ``_s``, ...); internally
+skinfem uses mm, N, MPa (= N/mm^2), s and t/mm^3 (tonnes per mm^3, so that N = t mm/s^2).
+
+The defaults reproduce the reference paper's scene (Abaqus/Explicit study of a microneedle in forearm skin):
+skin cylinder 600 um across and 800 um deep, Table 1 one-term Ogden layers, rounded-tip cone of tip radius 20 um,
+base radius 100 um and length 600 um, velocity ramped 0 -> 0.36 mm/s in 0.1 s. What the paper leaves open is chosen
+here and stated where it is defined (epidermis thickness, bulk modulus).
+
+Everything is validated before any mesh is built; :func:`load_scene` raises :class:`SceneError` with one line per
+offending field naming its value and the allowed range.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+Positive = Annotated[float, Field(gt=0.0)]
+
+#: Dorsal forearm epidermis incl. stratum corneum, about 75 um (Sandby-Moller et al. 2003); the paper omits it.
+EPIDERMIS_THICKNESS_MM = 0.075
+#: Default bulk modulus as a multiple of the initial shear modulus (nu = 0.475), Abaqus/Explicit's own default
+#: compressibility for a nominally incompressible (D = 0) hyperelastic material.
+BULK_TO_SHEAR = 20.0
+#: Soft tissue density, 1.1 g/cm^3 in t/mm^3.
+SKIN_DENSITY = 1.1e-9
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+
+class Layer(_Strict):
+    """One skin layer: N-term Ogden (Abaqus convention) plus a volumetric energy.
+
+    W = sum_i 2 mu_i / alpha_i^2 (l1^a_i + l2^a_i + l3^a_i - 3) + U(J), with l_k the isochoric principal
+    stretches; sum_i mu_i is then the initial shear modulus. U(J) = kappa/4 (J^2 - 1 - 2 ln J).
+    """
+
+    name: str = Field(min_length=1, pattern=r"^[A-Za-z_][A-Za-z0-9_]*$")
+    thickness_mm: Positive
+    mu_MPa: list[float] = Field(min_length=1, max_length=6)
+    alpha: list[float] = Field(min_length=1, max_length=6)
+    bulk_modulus_MPa: float | None = Field(default=None, gt=0.0)
+    density_t_per_mm3: float = Field(default=SKIN_DENSITY, gt=0.0, le=1e-7)
+
+    @model_validator(mode="after")
+    def _ogden_terms(self) -> "Layer":
+        if len(self.mu_MPa) != len(self.alpha):
+            raise ValueError(f"mu_MPa has {len(self.mu_MPa)} terms but alpha has {len(self.alpha)}; they must match")
+        for i, (m, a) in enumerate(zip(self.mu_MPa, self.alpha)):
+            if a == 0.0 or not math.isfinite(a) or abs(a) > 50:
+                raise ValueError(f"alpha[{i}] = {a}: allowed 0 < |alpha| <= 50")
+            if not math.isfinite(m):
+                raise ValueError(f"mu_MPa[{i}] = {m}: must be finite")
+            if m * a <= 0.0:
+                raise ValueError(f"mu_MPa[{i}] = {m} with alpha[{i}] = {a}: mu*alpha must be > 0 (stable Ogden term)")
+        if self.shear_modulus <= 0.0:
+            raise ValueError(f"sum(mu_MPa) = {self.shear_modulus}: the initial shear modulus must be > 0")
+        return self
+
+    @property
+    def shear_modulus(self) -> float:
+        """Initial shear modulus in MPa (sum of mu_i)."""
+        return float(sum(self.mu_MPa))
+
+    @property
+    def bulk_modulus(self) -> float:
+        """Bulk modulus kappa in MPa (default BULK_TO_SHEAR x shear modulus)."""
+        return self.bulk_modulus_MPa if self.bulk_modulus_MPa is not None else BULK_TO_SHEAR * self.shear_modulus
+
+    @property
+    def youngs_modulus(self) -> float:
+        mu, k = self.shear_modulus, self.bulk_modulus
+        return 9.0 * k * mu / (3.0 * k + mu)
+
+    @property
+    def poisson_ratio(self) -> float:
+        mu, k = self.shear_modulus, self.bulk_modulus
+        return (3.0 * k - 2.0 * mu) / (2.0 * (3.0 * k + mu))
+
+
+def _paper_layers() -> list[Layer]:
+    return [
+        Layer(name="epidermis", thickness_mm=EPIDERMIS_THICKNESS_MM, mu_MPa=[4.0991], alpha=[2.9814]),
+        Layer(name="dermis", thickness_mm=0.8 - EPIDERMIS_THICKNESS_MM, mu_MPa=[0.0226], alpha=[3.2876]),
+    ]
+
+
+ModelKind = Literal["axisymmetric", "plane-strain", "quarter", "half"]
+
+
+class Skin(_Strict):
+    """Layered skin block: a cylinder (3D, 2D axisymmetric) or a rectangle (plane strain), top surface at z = 0."""
+
+    model: ModelKind = "axisymmetric"
+    radius_mm: float = Field(default=0.3, gt=0.0, le=50.0)
+    layers: list[Layer] = Field(default_factory=_paper_layers, min_length=1, max_length=8)
+
+    @field_validator("layers")
+    @classmethod
+    def _unique_names(cls, layers: list[Layer]) -> list[Layer]:
+        names = [layer.name for layer in layers]
+        if len(set(names)) != len(names):
+            raise ValueError(f"layer names {names} must be unique")
+        return layers
+
+    @property
+    def depth_mm(self) -> float:
+        return float(sum(layer.thickness_mm for layer in self.layers))
+
+    @property
+    def dim(self) -> int:
+        return 2 if self.model in ("axisymmetric", "plane-strain") else 3
+
+
+class Cohesive(_Strict):
+    """The cohesive region on the needle axis (tagged in the mesh; fracture terms come with the puncture work)."""
+
+    radius_mm: float = Field(default=0.025, gt=0.0)
+    depth_mm: float = Field(default=0.8, gt=0.0)
+
+
+class Needle(_Strict):
+    """Rigid needle. ``rounded-cone``: a cone whose tip is a spherical cap of radius tip_radius tangent to the
+    flanks; ``frustum``: a truncated cone with a flat tip of radius tip_radius. Both reach base_radius at
+    ``length_mm`` above the tip. The needle axis is the skin axis (x = y = 0)."""
+
+    shape: Literal["rounded-cone", "frustum"] = "rounded-cone"
+    tip_radius_mm: float = Field(default=0.020, gt=0.0, le=1.0)
+    base_radius_mm: float = Field(default=0.100, gt=0.0, le=5.0)
+    length_mm: float = Field(default=0.600, gt=0.0, le=20.0)
+    initial_gap_mm: float = Field(default=0.0, ge=0.0, le=1.0)
+
+    @model_validator(mode="after")
+    def _geometry(self) -> "Needle":
+        if self.tip_radius_mm >= self.base_radius_mm:
+            raise ValueError(
+                f"tip_radius_mm = {self.tip_radius_mm} must be < base_radius_mm = {self.base_radius_mm}")
+        if self.shape == "rounded-cone" and self.length_mm <= self.tip_radius_mm * 1.01:
+            raise ValueError(f"length_mm = {self.length_mm} must exceed the tip radius {self.tip_radius_mm}")
+        return self
+
+
+class Motion(_Strict):
+    """Prescribed needle motion along -z: velocity ramped linearly from 0 over ramp_time_s, then constant.
+    The run ends at final_time_s or when the tip has travelled final_depth_mm, whichever comes first."""
+
+    velocity_mm_per_s: float = Field(default=0.36, gt=0.0, le=1e5)
+    ramp_time_s: float = Field(default=0.1, ge=0.0)
+    final_time_s: float | None = Field(default=None, gt=0.0)
+    final_depth_mm: float | None = Field(default=0.1, gt=0.0)
+
+    @model_validator(mode="after")
+    def _an_end(self) -> "Motion":
+        if self.final_time_s is None and self.final_depth_mm is None:
+            raise ValueError("set final_time_s or final_depth_mm (neither is set)")
+        return self
+
+    def travel(self, t: float) -> float:
+        """Needle travel in mm at time t in s."""
+        v, tr = self.velocity_mm_per_s, self.ramp_time_s
+        if tr > 0.0 and t < tr:
+            return 0.5 * v * t * t / tr
+        return v * (t - 0.5 * tr)
+
+    def time_at_travel(self, d: float) -> float:
+        v, tr = self.velocity_mm_per_s, self.ramp_time_s
+        if tr > 0.0 and d < 0.5 * v * tr:
+            return math.sqrt(2.0 * d * tr / v)
+        return d / v + 0.5 * tr
+
+    @property
+    def end_time(self) -> float:
+        times = [t for t in (self.final_time_s,) if t is not None]
+        if self.final_depth_mm is not None:
+            times.append(self.time_at_travel(self.final_depth_mm))
+        return min(times)
+
+
+class Contact(_Strict):
+    """Frictionless penalty contact between the analytic needle and the skin's top surface.
+
+    The penalty (N/mm^3) is penalty_factor x E_top / h, with E_top the Young's modulus of the top layer and h the
+    mesh size at the needle path, unless penalty_N_per_mm3 is given explicitly."""
+
+    penalty_factor: float = Field(default=50.0, gt=0.0, le=1e6)
+    penalty_N_per_mm3: float | None = Field(default=None, gt=0.0)
+
+
+class Mesh(_Strict):
+    """gmsh mesh controls. Size ``size_path_mm`` within ``fine_radius_mm`` of the needle path (the axis from the top
+    surface down to the final depth), growing by ``growth`` mm per mm of distance up to ``size_far_mm``.
+    ``refine`` divides both sizes (the one refinement knob)."""
+
+    size_path_mm: float = Field(default=0.004, gt=0.0)
+    size_far_mm: float = Field(default=0.06, gt=0.0)
+    fine_radius_mm: float = Field(default=0.05, gt=0.0)
+    growth: float = Field(default=0.3, gt=0.0, le=5.0)
+    refine: float = Field(default=1.0, ge=0.125, le=16.0)
+    degree: int = Field(default=2, ge=1, le=3)
+
+    @property
+    def h_path(self) -> float:
+        return self.size_path_mm / self.refine
+
+    @property
+    def h_far(self) -> float:
+        return max(self.size_far_mm / self.refine, self.h_path)
+
+
+class Solver(_Strict):
+    """Analysis type, time stepping and PETSc options (passed to our SNES under its own prefix)."""
+
+    analysis: Literal["quasi-static", "dynamic"] = "quasi-static"
+    scheme: Literal["newmark", "generalized-alpha"] = "generalized-alpha"
+    rho_infinity: float = Field(default=0.5, ge=0.0, le=1.0)
+    dt_initial_s: float | None = Field(default=None, gt=0.0)
+    dt_min_s: float = Field(default=1e-9, gt=0.0)
+    dt_max_s: float | None = Field(default=None, gt=0.0)
+    max_cutbacks: int = Field(default=12, ge=0, le=60)
+    easy_iterations: int = Field(default=5, ge=1, le=50)
+    max_iterations: int = Field(default=25, ge=2, le=500)
+    rtol: float = Field(default=1e-9, gt=0.0, lt=1.0)
+    atol: float = Field(default=1e-10, gt=0.0)
+    petsc_options: dict[str, str | int | float | bool] = Field(default_factory=dict)
+
+
+class Output(_Strict):
+    """What a run writes. ``interval_s``: XDMF output times (hit exactly by the stepper); None = every step."""
+
+    interval_s: float | None = Field(default=None, gt=0.0)
+    xdmf: bool = True
+    plots: bool = True
+    render: bool = True
+
+
+class Scene(_Strict):
+    """A whole simulation, validated. Construct with :func:`load_scene` or ``Scene(**dict)``."""
+
+    title: str = "skinfem scene"
+    skin: Skin = Field(default_factory=Skin)
+    cohesive: Cohesive = Field(default_factory=Cohesive)
+    needle: Needle = Field(default_factory=Needle)
+    motion: Motion = Field(default_factory=Motion)
+    contact: Contact = Field(default_factory=Contact)
+    mesh: Mesh = Field(default_factory=Mesh)
+    solver: Solver = Field(default_factory=Solver)
+    output: Output = Field(default_factory=Output)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "Scene":
+        skin, needle, mesh, motion = self.skin, self.needle, self.mesh, self.motion
+        depth = skin.depth_mm
+        end_travel = motion.travel(motion.end_time) - needle.initial_gap_mm
+        if end_travel >= depth:
+            raise ValueError(f"motion: final tip travel {end_travel:.4g} mm must be < skin depth {depth:.4g} mm")
+        if end_travel >= needle.length_mm:
+            raise ValueError(f"motion: final tip travel {end_travel:.4g} mm must be < needle.length_mm = "
+                             f"{needle.length_mm} (the needle's base would enter the skin)")
+        if needle.base_radius_mm >= skin.radius_mm:
+            raise ValueError(f"needle.base_radius_mm = {needle.base_radius_mm} must be < skin.radius_mm = "
+                             f"{skin.radius_mm}")
+        if mesh.h_path > needle.tip_radius_mm:
+            raise ValueError(f"mesh: size at the path {mesh.h_path:.4g} mm (size_path_mm/refine) must be <= "
+                             f"needle.tip_radius_mm = {needle.tip_radius_mm} to resolve the tip")
+        if mesh.h_path < 1e-4 * skin.radius_mm:
+            raise ValueError(f"mesh: size at the path {mesh.h_path:.3g} mm is finer than sensible "
+                             f"(>= {1e-4 * skin.radius_mm:.3g} mm = 1e-4 x skin radius)")
+        if min(layer.thickness_mm for layer in skin.layers) < mesh.h_path:
+            raise ValueError(f"mesh: size at the path {mesh.h_path:.4g} mm exceeds the thinnest layer")
+        if self.cohesive.radius_mm >= skin.radius_mm:
+            raise ValueError(f"cohesive.radius_mm = {self.cohesive.radius_mm} must be < skin.radius_mm")
+        if self.cohesive.depth_mm > depth + 1e-12:
+            raise ValueError(f"cohesive.depth_mm = {self.cohesive.depth_mm} must be <= skin depth {depth:.4g} mm")
+        if self.solver.dt_max_s is not None and self.solver.dt_min_s >= self.solver.dt_max_s:
+            raise ValueError(f"solver.dt_min_s = {self.solver.dt_min_s} must be < dt_max_s = {self.solver.dt_max_s}")
+        return self
+
+    @property
+    def top_layer(self) -> Layer:
+        return self.skin.layers[0]
+
+    def penalty(self) -> float:
+        """Contact penalty stiffness in N/mm^3 (see :class:`Contact`)."""
+        if self.contact.penalty_N_per_mm3 is not None:
+            return self.contact.penalty_N_per_mm3
+        return self.contact.penalty_factor * self.top_layer.youngs_modulus / self.mesh.h_path
+
+    def to_toml(self) -> str:
+        """The resolved scene (every default filled in) as TOML."""
+        return _to_toml(self.model_dump(mode="json", exclude_none=True))
+
+
+class SceneError(ValueError):
+    """A scene that does not validate. ``str(err)`` lists every offending field, its value and what is allowed."""
+
+
+def _format_errors(err: ValidationError) -> str:
+    lines = []
+    for e in err.errors():
+        loc = ".".join(str(p) for p in e["loc"])
+        msg = e["msg"].removeprefix("Value error, ")
+        value = e.get("input")
+        shown = "" if isinstance(value, (dict, list)) and e["type"] != "extra_forbidden" else f" = {value!r}"
+        if e["type"] == "extra_forbidden":
+            lines.append(f"  {loc}{shown}: unknown key (not a field of this section)")
+        else:
+            lines.append(f"  {loc or 'scene'}{shown if loc else ''}: {msg}")
+    return "invalid scene:\n" + "\n".join(lines)
+
+
+def _parse_value(text: str) -> Any:
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def apply_overrides(data: dict, overrides: list[str]) -> dict:
+    """Apply ``section.key=value`` overrides (TOML values; bare words are strings). Layers: ``skin.layers.0.mu_MPa``."""
+    for item in overrides:
+        if "=" not in item:
+            raise SceneError(f"invalid override {item!r}: expected section.key=value")
+        path, text = item.split("=", 1)
+        keys = path.strip().split(".")
+        node: Any = data
+        for k in keys[:-1]:
+            if isinstance(node, list):
+                idx = int(k)
+                node = node[idx]
+            else:
+                if k == "layers" and "layers" not in node:
+                    node["layers"] = [layer.model_dump() for layer in _paper_layers()]
+                node = node.setdefault(k, {})
+        last = keys[-1]
+        if isinstance(node, list):
+            node[int(last)] = _parse_value(text)
+        else:
+            node[last] = _parse_value(text)
+    return data
+
+
+def scene_from_dict(data: dict) -> Scene:
+    try:
+        return Scene(**data)
+    except ValidationError as err:
+        raise SceneError(_format_errors(err)) from None
+
+
+def load_scene(path: str | Path | None = None, overrides: list[str] | None = None) -> Scene:
+    """Read and validate a scene TOML file (None: the defaults), applying ``section.key=value`` overrides."""
+    data: dict = {}
+    if path is not None:
+        path = Path(path)
+        if not path.is_file():
+            raise SceneError(f"scene file {str(path)!r} does not exist")
+        try:
+            data = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as err:
+            raise SceneError(f"scene file {str(path)!r} is not valid TOML: {err}") from None
+    return scene_from_dict(apply_overrides(data, list(overrides or [])))
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + "}"
+    raise TypeError(type(v))
+
+
+def _to_toml(data: dict, prefix: str = "") -> str:
+    inline = ("petsc_options",)
+    scalars = {k: v for k, v in data.items()
+               if (not isinstance(v, dict) or k in inline) and not _is_table_list(v)}
+    lines = [f"{k} = {_toml_value(v)}" for k, v in scalars.items()]
+    for k, v in data.items():
+        name = f"{prefix}{k}"
+        if isinstance(v, dict) and k not in inline:
+            lines += ["", f"[{name}]", _to_toml(v, name + ".")]
+        elif _is_table_list(v):
+            for item in v:
+                lines += ["", f"[[{name}]]", _to_toml(item, name + ".")]
+    return "\n".join(line for line in lines if line is not None).strip("\n") + "\n"
+
+
+def _is_table_list(v: Any) -> bool:
+    return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)

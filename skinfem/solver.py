@@ -1,0 +1,114 @@
+"""A thin owner of one PETSc SNES, wired to dolfinx assembly.
+
+Each instance has its own options prefix; its options are put in PETSc's database only for ``setFromOptions`` and
+then removed. A residual that is not finite (det F <= 0 gives NaN in the energy) is reported to SNES as a domain
+error, so that the backtracking line search shortens the step. Divergence raises :class:`SolverError` naming PETSc's
+reason.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import dolfinx
+import dolfinx.fem.petsc
+import numpy as np
+from petsc4py import PETSc
+
+from .compat import snes_set_function_domain_error
+
+_REASONS = {v: k for k, v in vars(PETSc.SNES.ConvergedReason).items() if isinstance(v, int)}
+_counter = itertools.count()
+
+#: Defaults: Newton with backtracking line search and a direct solve (MUMPS). Scene options override them.
+DEFAULT_OPTIONS = {
+    "snes_type": "newtonls",
+    "snes_linesearch_type": "bt",
+    "ksp_type": "preonly",
+    "pc_type": "lu",
+    "pc_factor_mat_solver_type": "mumps",
+    "mat_mumps_icntl_14": 200,
+}
+
+
+class SolverError(RuntimeError):
+    """A nonlinear solve that did not converge; ``reason`` is PETSc's SNESConvergedReason name."""
+
+    def __init__(self, reason: str, iterations: int, residual: float):
+        super().__init__(f"SNES diverged: {reason} after {iterations} Newton iterations (|F| = {residual:.3e})")
+        self.reason, self.iterations, self.residual = reason, iterations, residual
+
+
+@dataclass
+class SolveStats:
+    newton: int
+    krylov: int
+    residual: float
+    reason: str
+
+
+class NonlinearSolver:
+    """Solve F(u) = 0 with Jacobian J for the dolfinx Function ``u`` under Dirichlet ``bcs``."""
+
+    def __init__(self, F, J, u: dolfinx.fem.Function, bcs, options: dict | None = None,
+                 rtol: float = 1e-9, atol: float = 1e-10, max_it: int = 25, prefix: str | None = None,
+                 form_options: dict | None = None):
+        fo = form_options or {}
+        self.u, self.bcs = u, list(bcs)
+        self.F = dolfinx.fem.form(F, jit_options=fo.get("jit"))
+        self.J = dolfinx.fem.form(J, jit_options=fo.get("jit"))
+        self.b = dolfinx.fem.petsc.create_vector(self.F)
+        self.A = dolfinx.fem.petsc.create_matrix(self.J)
+        self.x = u.x.petsc_vec.copy()
+        comm = u.function_space.mesh.comm
+        self.snes = PETSc.SNES().create(comm)
+        self.prefix = prefix or f"skinfem{next(_counter)}_"
+        self.snes.setOptionsPrefix(self.prefix)
+        opts = PETSc.Options()
+        merged = {**DEFAULT_OPTIONS, "snes_rtol": rtol, "snes_atol": atol, "snes_stol": 0.0,
+                  "snes_max_it": max_it, **(options or {})}
+        for k, v in merged.items():
+            opts[self.prefix + k] = v
+        self.snes.setFunction(self._residual, self.b)
+        self.snes.setJacobian(self._jacobian, self.A)
+        self.snes.setFromOptions()
+        self.snes.getKSP().setFromOptions()
+        for k in merged:
+            opts.delValue(self.prefix + k)
+
+    def _residual(self, snes, x, b):
+        x.copy(self.u.x.petsc_vec)
+        self.u.x.scatter_forward()
+        with b.localForm() as bl:
+            bl.set(0.0)
+        dolfinx.fem.petsc.assemble_vector(b, self.F)
+        dolfinx.fem.petsc.apply_lifting(b, [self.J], bcs=[self.bcs], x0=[x], alpha=-1.0)
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        dolfinx.fem.petsc.set_bc(b, self.bcs, x, -1.0)
+        bad = not np.all(np.isfinite(b.array_r))
+        if self.u.function_space.mesh.comm.allreduce(bad):
+            snes_set_function_domain_error(snes)
+
+    def _jacobian(self, snes, x, A, P):
+        A.zeroEntries()
+        dolfinx.fem.petsc.assemble_matrix(A, self.J, bcs=self.bcs)
+        A.assemble()
+
+    def solve(self) -> SolveStats:
+        """Solve from the current value of ``u`` (the initial guess); ``u`` holds the solution on return."""
+        self.u.x.petsc_vec.copy(self.x)
+        self.snes.solve(None, self.x)
+        reason = self.snes.getConvergedReason()
+        its = self.snes.getIterationNumber()
+        res = self.snes.getFunctionNorm()
+        self.x.copy(self.u.x.petsc_vec)
+        self.u.x.scatter_forward()
+        name = _REASONS.get(reason, str(reason))
+        if reason <= 0 or not np.isfinite(res):
+            raise SolverError(name, its, res)
+        return SolveStats(its, self.snes.getLinearSolveIterations(), res, name)
+
+    def destroy(self) -> None:
+        for obj in (self.snes, self.A, self.b, self.x):
+            obj.destroy()

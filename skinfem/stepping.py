@@ -1,0 +1,94 @@
+"""Adaptive time stepping shared by the quasi-static and dynamic steppers.
+
+A step that fails (SNES diverges, or a non-finite state) is restored and retried with half the time step; after an
+easy step (few Newton iterations) the step grows by 1.5x. Output times are hit exactly. Below ``dt_min`` the run
+stops with :class:`SteppingError`; everything accepted before stays written.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+from .solver import SolverError
+
+
+class SteppingError(RuntimeError):
+    """The stepper could not advance: ``t`` is the last converged time, ``dt`` the step that failed last."""
+
+    def __init__(self, message: str, t: float, dt: float, cause: str):
+        super().__init__(message)
+        self.t, self.dt, self.cause = t, dt, cause
+
+
+@dataclass
+class StepInfo:
+    step: int
+    time: float
+    dt: float
+    newton: int
+    krylov: int
+    cutbacks: int
+    wall: float
+    output: bool
+
+
+@dataclass
+class TimeControl:
+    end: float
+    dt_initial: float
+    dt_min: float
+    dt_max: float
+    max_cutbacks: int = 12
+    easy_iterations: int = 5
+    grow: float = 1.5
+    cut: float = 0.5
+    output_times: list[float] = field(default_factory=list)
+
+
+class Stepper:
+    """Subclasses implement ``save``, ``restore``, ``predict(t, dt)``, ``solve(t, dt) -> SolveStats`` and
+    ``accept(t, dt)``."""
+
+    def run(self, control: TimeControl, on_step=None, t0: float = 0.0) -> list[StepInfo]:
+        t, dt, n = t0, min(control.dt_initial, control.dt_max), 0
+        outputs = sorted(x for x in control.output_times if t0 < x <= control.end + 1e-14 * control.end)
+        infos: list[StepInfo] = []
+        start = time.perf_counter()
+        eps = 1e-12 * control.end
+        while t < control.end - eps:
+            next_out = next((x for x in outputs if x > t + eps), control.end)
+            step = min(dt, next_out - t)
+            if next_out - (t + step) < 0.25 * step:  # do not leave a sliver before an output time
+                step = next_out - t
+            cutbacks = 0
+            self.save()
+            while True:
+                try:
+                    self.predict(t, step)
+                    stats = self.solve(t, step)
+                    break
+                except (SolverError, FloatingPointError) as err:
+                    self.restore()
+                    cutbacks += 1
+                    step *= control.cut
+                    if step < control.dt_min or cutbacks > control.max_cutbacks:
+                        raise SteppingError(
+                            f"step from t = {t:.6g} s failed after {cutbacks} cutbacks (last dt = {step / control.cut:.3g}"
+                            f" s, dt_min = {control.dt_min:.3g} s): {err}", t, step / control.cut, str(err)) from err
+            t_new = t + step
+            if abs(t_new - next_out) <= eps:
+                t_new = next_out
+            self.accept(t_new, step)
+            n += 1
+            is_out = not outputs or any(abs(t_new - x) <= eps for x in outputs) or t_new >= control.end - eps
+            info = StepInfo(n, t_new, step, stats.newton, stats.krylov, cutbacks, time.perf_counter() - start, is_out)
+            infos.append(info)
+            if on_step is not None:
+                on_step(info)
+            t = t_new
+            if stats.newton <= control.easy_iterations and cutbacks == 0:
+                dt = min(step * control.grow, control.dt_max)
+            else:
+                dt = min(max(step, dt * control.cut), control.dt_max) if cutbacks else step
+        return infos
