@@ -43,6 +43,8 @@ class Model:
     kind: str  # 'axisymmetric', 'plane-strain' or '3d'
     layer_names: list[str]
     symmetry: tuple[str, ...] = field(default_factory=tuple)  # facet names with zero normal displacement
+    #: whole needle / modelled part: 4 (quarter), 2 (half, and the symmetric half of a plane-strain slab), 1
+    replicas: int = 1
 
     def layer_cells(self, i: int) -> np.ndarray:
         t = self.cell_tags
@@ -79,7 +81,8 @@ def build(scene, comm: MPI.Comm = MPI.COMM_WORLD) -> Model:
     sym = {"axisymmetric": ("sym_x", "crack_x"), "plane-strain": ("sym_x", "crack_x"),
            "quarter": ("sym_x", "crack_x", "sym_y", "crack_y"), "half": ("sym_y", "crack_y")}[kind]
     msh.topology.create_connectivity(msh.topology.dim - 1, msh.topology.dim)
-    return Model(msh, ct, ft, ctx, [layer.name for layer in scene.skin.layers], sym)
+    replicas = {"axisymmetric": 1, "plane-strain": 2, "quarter": 4, "half": 2}[kind]
+    return Model(msh, ct, ft, ctx, [layer.name for layer in scene.skin.layers], sym, replicas)
 
 
 def _geometry(scene) -> None:

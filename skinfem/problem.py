@@ -35,7 +35,8 @@ class Problem:
         self.shape = make_needle(scene.needle)
         self.contact = PenaltyContact(self.shape, model.kind, scene.penalty(), self.tip)
         self.q_dev = 2 * deg
-        self.q_vol = max(2 * deg - 2, 1) if deg > 1 else 1
+        reduced = scene.mesh.volumetric_integration == "reduced"
+        self.q_vol = max(2 * deg - 2, 1) if reduced else self.q_dev
         self.dx = ufl.Measure("dx", domain=msh, subdomain_data=model.cell_tags)
         self.ds = ufl.Measure("ds", domain=msh, subdomain_data=model.facet_tags)
         self.ds_top = self.ds(FACETS["top"], metadata={"quadrature_degree": 2 * deg + 2})

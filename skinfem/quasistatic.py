@@ -1,6 +1,7 @@
 """Quasi-static stepping: equilibrium of the total energy at each time, the needle position a function of time.
 
-The start of each step is predicted by linear extrapolation of the last two converged states."""
+The start of each step is predicted by linear extrapolation of the last two converged states in the load parameter
+(the needle travel), not in time: during the velocity ramp equal time steps are unequal travel increments."""
 
 from __future__ import annotations
 
@@ -15,15 +16,17 @@ class QuasiStatic(Stepper):
     """``energy(w)``: total potential energy form of the displacement expression w; ``set_time(t)`` moves the
     loading (needle) to time t."""
 
-    def __init__(self, u: dolfinx.fem.Function, energy, bcs, set_time, solver_options: dict | None = None, **kw):
+    def __init__(self, u: dolfinx.fem.Function, energy, bcs, set_time, solver_options: dict | None = None,
+                 load=None, **kw):
         V = u.function_space
         self.u, self.set_time = u, set_time
+        self.load = load or (lambda t: t)
         v, du = ufl.TestFunction(V), ufl.TrialFunction(V)
         F = ufl.derivative(energy(u), u, v)
         self.solver = NonlinearSolver(F, ufl.derivative(F, u, du), u, bcs, solver_options, **kw)
         self.u_prev = u.x.array.copy()  # previous converged state (for the predictor)
         self._saved = u.x.array.copy()
-        self.dt_prev = None
+        self.step_prev = None  # load increment of the last accepted step
 
     def save(self):
         self._saved[:] = self.u.x.array
@@ -32,8 +35,9 @@ class QuasiStatic(Stepper):
         self.u.x.array[:] = self._saved
 
     def predict(self, t, dt):
-        if self.dt_prev:
-            self.u.x.array[:] = self._saved + (dt / self.dt_prev) * (self._saved - self.u_prev)
+        if self.step_prev:
+            ratio = (self.load(t + dt) - self.load(t)) / self.step_prev
+            self.u.x.array[:] = self._saved + ratio * (self._saved - self.u_prev)
         self.set_time(t + dt)
 
     def solve(self, t, dt):
@@ -41,4 +45,4 @@ class QuasiStatic(Stepper):
 
     def accept(self, t, dt):
         self.u_prev[:] = self._saved
-        self.dt_prev = dt
+        self.step_prev = self.load(t) - self.load(t - dt)

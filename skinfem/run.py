@@ -118,7 +118,8 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     sv = scene.solver
     kw = dict(solver_options=dict(sv.petsc_options), rtol=sv.rtol, atol=sv.atol, max_it=sv.max_iterations)
     if sv.analysis == "quasi-static":
-        stepper = QuasiStatic(problem.u, problem.energy, problem.bcs, problem.set_time, **kw)
+        stepper = QuasiStatic(problem.u, problem.energy, problem.bcs, problem.set_time,
+                              load=scene.motion.travel, **kw)
         w = problem.u
     else:
         stepper = GeneralizedAlpha(problem.u, problem.energy, problem.mass, problem.bcs, problem.set_time,
@@ -140,11 +141,12 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
         t_eval = info.time if sv.analysis == "quasi-static" else info.time - stepper.af * info.dt
         travel = scene.motion.travel(t_eval)
         vmax, vm_cells, jmin = monitor.stresses()
+        k = model.replicas  # report the whole needle's force, not the modelled part's
         row = dict(time_s=info.time, needle_travel_mm=travel,
                    needle_depth_mm=travel - scene.needle.initial_gap_mm,
-                   reaction_force_N=assemble_scalar(monitor.force),
-                   support_reaction_N=monitor.support_reaction(),
-                   contact_area_mm2=assemble_scalar(monitor.area),
+                   reaction_force_N=k * assemble_scalar(monitor.force),
+                   support_reaction_N=k * monitor.support_reaction(),
+                   contact_area_mm2=k * assemble_scalar(monitor.area),
                    max_penetration_mm=problem.max_penetration(w))
         row.update({f"max_von_mises_MPa_{n}": v for n, v in zip(names, vmax)})
         row.update(min_det_F=jmin, newton_iterations=info.newton, krylov_iterations=info.krylov,

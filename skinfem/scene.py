@@ -197,7 +197,9 @@ class Contact(_Strict):
 class Mesh(_Strict):
     """gmsh mesh controls. Size ``size_path_mm`` within ``fine_radius_mm`` of the needle path (the axis from the top
     surface down to the final depth), growing by ``growth`` mm per mm of distance up to ``size_far_mm``.
-    ``refine`` divides both sizes (the one refinement knob)."""
+    ``refine`` divides both sizes (the one refinement knob). ``degree``: Lagrange degree of the displacement.
+    ``volumetric_integration = "reduced"`` integrates the volumetric energy with a rule of degree 2(k-1) against the
+    isochoric part's 2k (selective reduced integration, against volumetric locking at kappa = 20 mu)."""
 
     size_path_mm: float = Field(default=0.004, gt=0.0)
     size_far_mm: float = Field(default=0.06, gt=0.0)
@@ -205,6 +207,7 @@ class Mesh(_Strict):
     growth: float = Field(default=0.3, gt=0.0, le=5.0)
     refine: float = Field(default=1.0, ge=0.125, le=16.0)
     degree: int = Field(default=2, ge=1, le=3)
+    volumetric_integration: Literal["reduced", "full"] = "reduced"
 
     @property
     def h_path(self) -> float:

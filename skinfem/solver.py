@@ -83,7 +83,7 @@ class NonlinearSolver:
         with b.localForm() as bl:
             bl.set(0.0)
         dolfinx.fem.petsc.assemble_vector(b, self.F)
-        dolfinx.fem.petsc.apply_lifting(b, [self.J], bcs=[self.bcs], x0=[x], alpha=-1.0)
+        # No lifting: the iterate satisfies the (fixed) Dirichlet values, so A (x - g) vanishes on their columns.
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         dolfinx.fem.petsc.set_bc(b, self.bcs, x, -1.0)
         bad = not np.all(np.isfinite(b.array_r))
@@ -97,6 +97,7 @@ class NonlinearSolver:
 
     def solve(self) -> SolveStats:
         """Solve from the current value of ``u`` (the initial guess); ``u`` holds the solution on return."""
+        dolfinx.fem.petsc.set_bc(self.u.x.petsc_vec, self.bcs)
         self.u.x.petsc_vec.copy(self.x)
         self.snes.solve(None, self.x)
         reason = self.snes.getConvergedReason()

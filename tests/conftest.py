@@ -1,0 +1,49 @@
+"""Shared helpers: small scenes for physics checks (units mm, N, MPa, s)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from skinfem.scene import Scene, scene_from_dict
+
+
+def half_space(shape: str = "rounded-cone", depth: float = 0.004, h: float = 0.001, tip: float = 0.02,
+               model: str = "axisymmetric", mu: float = 4.0991, alpha: float = 2.9814, size: float = 2.0,
+               **sections) -> Scene:
+    """A large homogeneous block (one Ogden layer) indented to ``depth`` mm: a stand-in for a half-space."""
+    data = dict(
+        title=f"half-space {shape}",
+        skin=dict(model=model, radius_mm=size,
+                  layers=[dict(name="bulk", thickness_mm=size, mu_MPa=[mu], alpha=[alpha])]),
+        cohesive=dict(radius_mm=0.05, depth_mm=0.1),
+        needle=dict(shape=shape, tip_radius_mm=tip, base_radius_mm=0.1, length_mm=0.6),
+        motion=dict(velocity_mm_per_s=1.0, ramp_time_s=0.0, final_depth_mm=depth),
+        mesh=dict(size_path_mm=h, fine_radius_mm=max(0.03, 2.5 * tip), size_far_mm=0.25 * size, growth=0.25),
+        solver=dict(dt_initial_s=depth / 6, dt_max_s=depth / 6),
+        output=dict(xdmf=False, plots=False, render=False),
+    )
+    for k, v in sections.items():
+        data.setdefault(k, {}).update(v)
+    return scene_from_dict(data)
+
+
+def plane_strain_modulus(layer) -> float:
+    """E* = E / (1 - nu^2) (MPa)."""
+    return layer.youngs_modulus / (1.0 - layer.poisson_ratio**2)
+
+
+def hertz_force(layer, R: float, d: float) -> float:
+    """Hertz: rigid sphere of radius R (mm) at depth d (mm) on an elastic half-space: F = 4/3 E* sqrt(R) d^1.5 (N)."""
+    return 4.0 / 3.0 * plane_strain_modulus(layer) * math.sqrt(R) * d**1.5
+
+
+def flat_punch_force(layer, a: float, d: float) -> float:
+    """Boussinesq/Sneddon rigid flat punch of radius a: F = 2 E* a d (N)."""
+    return 2.0 * plane_strain_modulus(layer) * a * d
+
+
+@pytest.fixture(scope="session")
+def tmp_out(tmp_path_factory):
+    return tmp_path_factory.mktemp("runs")

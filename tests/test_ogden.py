@@ -1,0 +1,110 @@
+"""Ogden energy against closed forms: homogeneous deformations evaluated pointwise from the UFL expressions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import ufl
+import dolfinx
+from mpi4py import MPI
+
+from skinfem import ogden
+from skinfem.scene import _paper_layers
+
+LAYERS = _paper_layers()
+TWO_TERM = dict(mu=[0.3, -0.05], alpha=[4.0, -2.5], kappa=10.0)  # a 2-term law with a negative-alpha term
+
+_mesh = dolfinx.mesh.create_unit_cube(MPI.COMM_SELF, 1, 1, 1)
+_Fc = dolfinx.fem.Constant(_mesh, np.eye(3))
+_cache: dict = {}
+
+
+def _evaluate(F: np.ndarray, mu, alpha, kappa, what: str) -> np.ndarray:
+    """Evaluate the Cauchy stress (3x3) or the tangent dP/dF (3x3x3x3) at the deformation gradient F."""
+    key = (tuple(mu), tuple(alpha), kappa, what)
+    if key not in _cache:
+        Fv = ufl.variable(_Fc)
+        if what == "sigma":
+            e = ogden.cauchy_stress(Fv, mu, alpha, kappa)
+        else:
+            P = ufl.diff(ogden.energy_density(Fv, mu, alpha, kappa), Fv)
+            e = ufl.diff(P, Fv)
+        _cache[key] = dolfinx.fem.Expression(e, np.array([[0.25, 0.25, 0.25]]))
+    _Fc.value[:] = F
+    shape = (3, 3) if what == "sigma" else (3, 3, 3, 3)
+    return _cache[key].eval(_mesh, np.array([0], dtype=np.int32)).reshape(shape)
+
+
+def principal_cauchy(stretches, mu, alpha, kappa) -> np.ndarray:
+    """Closed form: sigma_i = 1/J sum_p 2 mu_p/alpha_p (lb_i^a_p - 1/3 sum_k lb_k^a_p) + kappa/2 (J - 1/J)."""
+    lam = np.asarray(stretches, dtype=float)
+    J = lam.prod()
+    lb = lam * J ** (-1.0 / 3.0)
+    s = np.zeros(3)
+    for m, a in zip(mu, alpha):
+        s += 2.0 * m / a * (lb**a - (lb**a).sum() / 3.0)
+    return s / J + kappa / 2.0 * (J - 1.0 / J)
+
+
+def _rotation(seed: int) -> np.ndarray:
+    q, _ = np.linalg.qr(np.random.default_rng(seed).normal(size=(3, 3)))
+    return q * np.sign(np.linalg.det(q))
+
+
+@pytest.mark.parametrize("layer", LAYERS, ids=lambda L: L.name)
+@pytest.mark.parametrize("lam", [0.7, 0.95, 1.02, 1.3, 1.8])
+def test_incompressible_uniaxial_and_equibiaxial(layer, lam):
+    """Isochoric uniaxial / equibiaxial stretch: sigma_11 - sigma_22 equals the incompressible closed form
+    (2 mu/alpha)(lam^alpha - lam^(-alpha/2)), resp. (2 mu/alpha)(lam^alpha - lam^(-2 alpha)), to 1e-8."""
+    mu, a, k = layer.mu_MPa, layer.alpha, layer.bulk_modulus
+    s = _evaluate(np.diag([lam, lam**-0.5, lam**-0.5]), mu, a, k, "sigma")
+    exact = 2.0 * mu[0] / a[0] * (lam ** a[0] - lam ** (-a[0] / 2.0))
+    assert s[0, 0] - s[1, 1] == pytest.approx(exact, rel=1e-8)
+    assert s[1, 1] == pytest.approx(s[2, 2], rel=1e-10, abs=1e-12)
+    s = _evaluate(np.diag([lam, lam, lam**-2.0]), mu, a, k, "sigma")
+    exact = 2.0 * mu[0] / a[0] * (lam ** a[0] - lam ** (-2.0 * a[0]))
+    assert s[0, 0] - s[2, 2] == pytest.approx(exact, rel=1e-8)
+
+
+@pytest.mark.parametrize("law", ["epidermis", "dermis", "two-term"])
+@pytest.mark.parametrize("stretches", [(1.2, 0.9, 0.85), (1.1, 1.1, 0.8), (0.6, 1.3, 1.3), (1.5, 1.0, 1.0),
+                                       (1.0 + 1e-5, 1.0, 1.0 - 2e-5)])
+def test_compressible_principal_stresses_any_orientation(law, stretches):
+    """F = Q diag(l) R^T (rotated, compressible, distinct / double / nearly equal stretches): the Cauchy stress is
+    Q diag(sigma_i) Q^T with the closed-form principal stresses."""
+    if law == "two-term":
+        mu, a, k = TWO_TERM["mu"], TWO_TERM["alpha"], TWO_TERM["kappa"]
+    else:
+        L = next(x for x in LAYERS if x.name == law)
+        mu, a, k = L.mu_MPa, L.alpha, L.bulk_modulus
+    Q, R = _rotation(1), _rotation(2)
+    s = _evaluate(Q @ np.diag(stretches) @ R.T, mu, a, k, "sigma")
+    exact = Q @ np.diag(principal_cauchy(stretches, mu, a, k)) @ Q.T
+    scale = max(np.abs(exact).max(), sum(abs(m) for m in mu) * 1e-4)
+    assert np.abs(s - exact).max() <= 1e-8 * scale
+
+
+@pytest.mark.parametrize("layer", LAYERS, ids=lambda L: L.name)
+def test_identity_zero_stress_and_small_strain_tangent(layer):
+    """At F = I: stress exactly zero, no NaN, and dP/dF equals the linear elastic tangent
+    kappa d_ij d_kl + mu (d_ik d_jl + d_il d_jk - 2/3 d_ij d_kl)."""
+    mu, a, k = layer.mu_MPa, layer.alpha, layer.bulk_modulus
+    s = _evaluate(np.eye(3), mu, a, k, "sigma")
+    assert np.all(np.isfinite(s)) and np.abs(s).max() < 1e-13 * layer.shear_modulus
+    A = _evaluate(np.eye(3), mu, a, k, "tangent")
+    d = np.eye(3)
+    G = layer.shear_modulus
+    exact = (k * np.einsum("ij,kl->ijkl", d, d)
+             + G * (np.einsum("ik,jl->ijkl", d, d) + np.einsum("il,jk->ijkl", d, d)
+                    - 2.0 / 3.0 * np.einsum("ij,kl->ijkl", d, d)))
+    assert np.all(np.isfinite(A))
+    assert np.abs(A - exact).max() < 1e-9 * k
+
+
+def test_tangent_continuous_across_the_taylor_switch():
+    """Just inside and just outside the near-coincident (Taylor) branch, the tangents agree: no jump."""
+    L = LAYERS[0]
+    x = np.sqrt(ogden.TAYLOR_TOL / 8.0)  # stretches (1+x, 1, 1-x) put tr(dev C_bar^2) at the switch
+    A = [_evaluate(np.diag([1 + f * x, 1, 1 - f * x]), L.mu_MPa, L.alpha, L.bulk_modulus, "tangent")
+         for f in (1 - 1e-3, 1 + 1e-3)]
+    assert np.abs(A[0] - A[1]).max() < 1e-6 * L.bulk_modulus

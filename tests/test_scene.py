@@ -1,0 +1,125 @@
+"""Scene validation: every bad input is one clear error naming the field, its value and the allowed range,
+raised before any mesh is built; the CLI prints it without a traceback."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from skinfem.scene import Scene, SceneError, load_scene, scene_from_dict
+
+DEMOS = Path(__file__).resolve().parent.parent / "demos"
+
+
+def test_defaults_are_the_paper_scene():
+    s = load_scene()
+    assert s.skin.radius_mm == 0.3 and s.skin.depth_mm == pytest.approx(0.8)
+    epi, derm = s.skin.layers
+    assert (epi.mu_MPa, epi.alpha, derm.mu_MPa, derm.alpha) == ([4.0991], [2.9814], [0.0226], [3.2876])
+    assert epi.thickness_mm == 0.075
+    assert epi.bulk_modulus == pytest.approx(20 * 4.0991) and epi.poisson_ratio == pytest.approx(58 / 122)
+    n = s.needle
+    assert (n.tip_radius_mm, n.base_radius_mm, n.length_mm, n.shape) == (0.02, 0.1, 0.6, "rounded-cone")
+    assert (s.motion.velocity_mm_per_s, s.motion.ramp_time_s) == (0.36, 0.1)
+
+
+def test_demo_scenes_validate_and_round_trip(tmp_path):
+    for path in sorted(DEMOS.glob("*.toml")):
+        s = load_scene(path)
+        again = tmp_path / path.name
+        again.write_text(s.to_toml())
+        assert load_scene(again) == s
+
+
+def test_motion_travel_is_continuous_and_invertible():
+    m = load_scene().motion
+    tr = m.ramp_time_s
+    assert m.travel(tr * (1 - 1e-9)) == pytest.approx(m.travel(tr * (1 + 1e-9)), abs=1e-9)
+    for d in (0.001, 0.018, 0.1, 0.5):
+        assert m.travel(m.time_at_travel(d)) == pytest.approx(d, rel=1e-12)
+
+
+BAD = [
+    ({"needle": {"tip_radius_mm": 0.2}}, "needle", "0.2", "base_radius_mm"),
+    ({"needle": {"tip_radius_mm": -0.01}}, "needle.tip_radius_mm", "-0.01", "greater than 0"),
+    ({"needle": {"tip_raduis_mm": 0.01}}, "needle.tip_raduis_mm", "", "unknown key"),
+    ({"needle": {"shape": "pyramid"}}, "needle.shape", "pyramid", "rounded-cone"),
+    ({"skin": {"radius_mm": "wide"}}, "skin.radius_mm", "wide", "number"),
+    ({"skin": {"model": "full"}}, "skin.model", "full", "axisymmetric"),
+    ({"skin": {"layers": [{"name": "a", "thickness_mm": 0.0, "mu_MPa": [1.0], "alpha": [2.0]}]}},
+     "skin.layers.0.thickness_mm", "0.0", "greater than 0"),
+    ({"skin": {"layers": [{"name": "a", "thickness_mm": 0.5, "mu_MPa": [1.0, 2.0], "alpha": [2.0]}]}},
+     "skin.layers.0", "", "must match"),
+    ({"skin": {"layers": [{"name": "a", "thickness_mm": 0.5, "mu_MPa": [1.0], "alpha": [-2.0]}]}},
+     "skin.layers.0", "alpha[0] = -2.0", "mu*alpha must be > 0"),
+    ({"motion": {"final_depth_mm": 0.9}}, "scene", "0.9", "skin depth"),
+    ({"needle": {"length_mm": 0.05}, "motion": {"final_depth_mm": 0.1}}, "scene", "0.1", "needle.length_mm"),
+    ({"mesh": {"size_path_mm": 0.05}}, "scene", "0.05", "tip_radius_mm"),
+    ({"mesh": {"size_path_mm": 1e-6}}, "scene", "1e-06", "finer than sensible"),
+    ({"mesh": {"degree": 4}}, "mesh.degree", "4", "less than or equal to 3"),
+    ({"solver": {"rho_infinity": 1.5}}, "solver.rho_infinity", "1.5", "less than or equal to 1"),
+    ({"motion": {"final_depth_mm": None, "final_time_s": None}}, "motion", "", "final_time_s or final_depth_mm"),
+    ({"tittle": "x"}, "tittle", "", "unknown key"),
+]
+
+
+@pytest.mark.parametrize("data,field,value,allowed", BAD, ids=[b[1] + ":" + b[3] for b in BAD])
+def test_bad_scene_names_field_value_and_range(data, field, value, allowed):
+    with pytest.raises(SceneError) as err:
+        scene_from_dict(data)
+    text = str(err.value)
+    line = next(ln for ln in text.splitlines()[1:] if ln.strip().startswith(field))
+    assert value in line and allowed in line, text
+
+
+def test_overrides_validate_like_the_file():
+    s = load_scene(DEMOS / "paper.toml", ["needle.tip_radius_mm=0.01", "skin.layers.1.mu_MPa=[0.03]",
+                                          'needle.shape="frustum"'])
+    assert s.needle.tip_radius_mm == 0.01 and s.skin.layers[1].mu_MPa == [0.03] and s.needle.shape == "frustum"
+    with pytest.raises(SceneError, match="needle.tip_radius_mm = -1"):
+        load_scene(None, ["needle.tip_radius_mm=-1"])
+    with pytest.raises(SceneError, match="expected section.key=value"):
+        load_scene(None, ["needle.tip_radius_mm"])
+
+
+def test_cli_reports_errors_without_traceback(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[needle]\ntip_radius_mm = 0.5\n[mesh]\nrefine = 100\n")
+    for cmd in (["validate", str(bad)], ["run", str(bad), "--out", str(tmp_path / "o")]):
+        p = subprocess.run([sys.executable, "-m", "skinfem", *cmd], capture_output=True, text=True)
+        assert p.returncode == 2
+        assert "Traceback" not in p.stderr
+        assert "needle: tip_radius_mm = 0.5 must be < base_radius_mm = 0.1" in p.stderr
+        assert "mesh.refine = 100: Input should be less than or equal to 16" in p.stderr
+    assert not (tmp_path / "o").exists()  # nothing was built
+    p = subprocess.run([sys.executable, "-m", "skinfem", "validate", str(tmp_path / "missing.toml")],
+                       capture_output=True, text=True)
+    assert p.returncode == 2 and "does not exist" in p.stderr
+    bad.write_text("[needle\n")
+    p = subprocess.run([sys.executable, "-m", "skinfem", "validate", str(bad)], capture_output=True, text=True)
+    assert p.returncode == 2 and "not valid TOML" in p.stderr
+
+
+_values = st.one_of(st.none(), st.booleans(), st.integers(-10, 10), st.floats(allow_nan=True),
+                    st.text(max_size=5), st.lists(st.floats(-5, 5), max_size=3))
+_fields = st.sampled_from([("needle", "tip_radius_mm"), ("needle", "shape"), ("skin", "radius_mm"),
+                           ("mesh", "refine"), ("mesh", "degree"), ("motion", "velocity_mm_per_s"),
+                           ("solver", "dt_min_s"), ("contact", "penalty_factor"), ("skin", "layers")])
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.dictionaries(_fields, _values, max_size=4))
+def test_fuzzed_scenes_either_validate_or_raise_scene_error(changes):
+    data: dict = {}
+    for (section, key), value in changes.items():
+        data.setdefault(section, {})[key] = value
+    try:
+        s = scene_from_dict(data)
+    except SceneError as err:
+        assert str(err).startswith("invalid scene:")
+    else:
+        assert isinstance(s, Scene)
