@@ -3,7 +3,10 @@
 SKINFEM_REPO=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 SKINFEM_PACKAGES="$SKINFEM_REPO/env/packages.txt"
 _pkg_hash=$(grep -v '^\s*#' "$SKINFEM_PACKAGES" | sed '/^\s*$/d' | sort | sha256sum | cut -c1-12)
-SKINFEM_ROOT="${SKINFEM_ENV_CACHE:-/var/cache/skinfem}/trixie-$_pkg_hash"
+SKINFEM_CACHE="${SKINFEM_ENV_CACHE:-/var/cache/skinfem}"
+SKINFEM_ROOT="$SKINFEM_CACHE/trixie-$_pkg_hash"
+# ffcx/cffi JIT cache (kept across rebuilds of the root; mounted as ~/.cache inside it)
+SKINFEM_JIT_CACHE="$SKINFEM_CACHE/home-cache"
 
 skinfem_packages() { grep -v '^\s*#' "$SKINFEM_PACKAGES" | sed '/^\s*$/d' | tr '\n' ' '; }
 

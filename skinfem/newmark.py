@@ -38,6 +38,7 @@ class GeneralizedAlpha(Stepper):
         p = parameters(scheme, rho_inf)
         self.am, self.af, self.beta, self.gamma = p["am"], p["af"], p["beta"], p["gamma"]
         self.u, self.set_time = u, set_time
+        self._energy, self._mass = energy, mass
         self.u_n = dolfinx.fem.Function(V, name="u_n")
         self.v_n = dolfinx.fem.Function(V, name="velocity")
         self.a_n = dolfinx.fem.Function(V, name="acceleration")
@@ -54,6 +55,27 @@ class GeneralizedAlpha(Stepper):
         self.kinetic_form = dolfinx.fem.form(0.5 * mass(self.v_n, self.v_n))
         self.u_alpha_out = dolfinx.fem.Function(V, name="displacement_alpha")
         self._saved = [f.x.array.copy() for f in (u, self.u_n, self.v_n, self.a_n)]
+
+    def initialize_acceleration(self) -> None:
+        """Set a_n from the balance M a_n = -dPi(u_n) (a_n = 0 on Dirichlet dofs), for a start out of equilibrium."""
+        import dolfinx.fem.petsc
+        from petsc4py import PETSc
+
+        V = self.u.function_space
+        v, da = ufl.TestFunction(V), ufl.TrialFunction(V)
+        M = dolfinx.fem.petsc.assemble_matrix(dolfinx.fem.form(self._mass(da, v)), bcs=self.solver.bcs)
+        M.assemble()
+        b = dolfinx.fem.petsc.assemble_vector(dolfinx.fem.form(-ufl.derivative(self._energy(self.u_n), self.u_n, v)))
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        dolfinx.fem.petsc.set_bc(b, self.solver.bcs, alpha=0.0)
+        ksp = PETSc.KSP().create(V.mesh.comm)
+        ksp.setOperators(M)
+        ksp.setType("preonly")
+        ksp.getPC().setType("lu")
+        ksp.solve(b, self.a_n.x.petsc_vec)
+        self.a_n.x.scatter_forward()
+        for obj in (ksp, M, b):
+            obj.destroy()
 
     def save(self):
         for s, f in zip(self._saved, (self.u, self.u_n, self.v_n, self.a_n)):

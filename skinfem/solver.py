@@ -26,7 +26,7 @@ DEFAULT_OPTIONS = {
     "snes_type": "newtonls",
     "snes_linesearch_type": "bt",
     "ksp_type": "preonly",
-    "pc_type": "lu",
+    "pc_type": "cholesky",  # the Jacobian is the Hessian of an energy: symmetric
     "pc_factor_mat_solver_type": "mumps",
     "mat_mumps_icntl_14": 200,
 }

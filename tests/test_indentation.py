@@ -1,0 +1,73 @@
+"""Indentation of a large homogeneous block (a stand-in for the half-space) against closed-form contact mechanics:
+rigid sphere (the rounded tip at depths within its cap) vs Hertz and Sneddon, rigid flat punch (the frustum) vs
+Boussinesq/Sneddon; convergence with mesh and penalty; equilibrium of needle force and support reactions."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from conftest import flat_punch_force, half_space, hertz_force, plane_strain_modulus
+from skinfem.run import run
+
+R_TIP = 0.02
+NEO_HOOKE = dict(mu=1.0, alpha=2.0)  # one-term Ogden with alpha = 2 is neo-Hookean
+
+
+def sneddon_sphere_force(layer, R: float, d: float) -> float:
+    """Sneddon's exact linear-elastic rigid sphere: d = a/2 ln((R+a)/(R-a)), F = E*/2 ((a^2+R^2) ln(..) - 2aR)."""
+    lo, hi = 0.0, R * (1 - 1e-12)
+    for _ in range(200):
+        a = 0.5 * (lo + hi)
+        lo, hi = (a, hi) if 0.5 * a * math.log((R + a) / (R - a)) < d else (lo, a)
+    L = math.log((R + a) / (R - a))
+    return 0.5 * plane_strain_modulus(layer) * ((a * a + R * R) * L - 2 * a * R)
+
+
+def _quiet(scene):
+    return run(scene, None, log=lambda msg: None)
+
+
+@pytest.fixture(scope="module")
+def sphere_fine():
+    s = half_space(depth=R_TIP / 5, h=0.001, **NEO_HOOKE)
+    return s, _quiet(s)
+
+
+def test_sphere_matches_hertz_and_sneddon(sphere_fine):
+    """delta <= R/5: within 3 % of Hertz and 2 % of Sneddon's exact sphere at every step."""
+    s, r = sphere_fine
+    layer = s.skin.layers[0]
+    for row in r.rows:
+        d, F = row["needle_depth_mm"], row["reaction_force_N"]
+        assert F / hertz_force(layer, R_TIP, d) == pytest.approx(1.0, abs=0.03), d
+        assert F / sneddon_sphere_force(layer, R_TIP, d) == pytest.approx(1.0, abs=0.02), d
+
+
+def test_needle_force_balances_support_reactions(sphere_fine):
+    for row in sphere_fine[1].rows:
+        assert row["support_reaction_N"] == pytest.approx(row["reaction_force_N"], rel=1e-6)
+        assert row["max_penetration_mm"] < 0.01 * row["needle_depth_mm"]  # the penalty keeps contact tight
+
+
+def test_sphere_force_converges_with_mesh_and_penalty(sphere_fine):
+    """Halving h changes the force at R/5 by < 1 %; a 10x stiffer penalty by < 1 % (and increases it)."""
+    s, fine = sphere_fine
+    F_fine = fine.rows[-1]["reaction_force_N"]
+    coarse = _quiet(half_space(depth=R_TIP / 5, h=0.002, **NEO_HOOKE)).rows[-1]["reaction_force_N"]
+    stiff = _quiet(half_space(depth=R_TIP / 5, h=0.002, contact=dict(penalty_factor=500.0),
+                              **NEO_HOOKE)).rows[-1]["reaction_force_N"]
+    assert abs(coarse / F_fine - 1.0) < 0.01
+    assert 0.0 <= stiff / coarse - 1.0 < 0.01
+
+
+def test_flat_punch_converges_to_boussinesq():
+    """Flat punch (radius a, singular edge) at d = a/20: the force approaches 2 E* a d as h is halved."""
+    errors = []
+    for h in (0.002, 0.001):
+        s = half_space(shape="frustum", depth=R_TIP / 20, h=h, **NEO_HOOKE)
+        row = _quiet(s).rows[-1]
+        errors.append(row["reaction_force_N"] / flat_punch_force(s.skin.layers[0], R_TIP, row["needle_depth_mm"]) - 1)
+    assert abs(errors[1]) < abs(errors[0])  # converging
+    assert abs(errors[1]) < 0.02

@@ -1,0 +1,42 @@
+"""Serial and `mpirun -n 2` runs of the same scene give the same force history (1e-6 relative)."""
+
+from __future__ import annotations
+
+import csv
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from skinfem.run import run
+from skinfem.scene import load_scene
+
+REPO = Path(__file__).resolve().parent.parent
+CASES = {
+    "axisymmetric": ["motion.final_depth_mm=0.03"],
+    "quarter": ['skin.model="quarter"', "motion.final_depth_mm=0.008", "mesh.size_path_mm=0.01",
+                "mesh.size_far_mm=0.1", "mesh.fine_radius_mm=0.03"],
+}
+COMMON = ["output.render=false", "output.plots=false", "output.xdmf=true"]
+
+
+@pytest.mark.parametrize("kind", sorted(CASES))
+def test_serial_equals_two_ranks(kind, tmp_path):
+    if shutil.which("mpirun") is None:
+        pytest.fail("mpirun not found: the environment (env/packages.txt) installs openmpi-bin")
+    overrides = CASES[kind] + COMMON
+    serial = run(load_scene(None, overrides), tmp_path / "serial", log=lambda m: None).rows
+    sets = sum((["--set", o] for o in overrides), [])
+    p = subprocess.run(["mpirun", "-n", "2", sys.executable, "-m", "skinfem", "run", "--out",
+                        str(tmp_path / "mpi"), *sets], capture_output=True, text=True, cwd=REPO, timeout=900)
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    with open(tmp_path / "mpi" / "history.csv") as f:
+        parallel = list(csv.DictReader(f))
+    assert len(parallel) == len(serial) > 2
+    for a, b in zip(serial, parallel):
+        assert float(b["time_s"]) == pytest.approx(a["time_s"], rel=1e-12)
+        for key in ("reaction_force_N", "support_reaction_N", "contact_area_mm2"):
+            assert float(b[key]) == pytest.approx(a[key], rel=1e-6, abs=1e-12), key
+    assert (tmp_path / "mpi" / "fields.xdmf").exists()

@@ -1,0 +1,73 @@
+"""Adaptive stepping: failed steps are restored, cut back and retried; easy steps grow; output times are hit
+exactly; below dt_min the run stops with a clear message and the history written so far stays readable."""
+
+from __future__ import annotations
+
+import csv
+
+import pytest
+
+from skinfem.run import RunError, run
+from skinfem.scene import load_scene
+from skinfem.solver import SolverError, SolveStats
+from skinfem.stepping import Stepper, SteppingError, TimeControl
+
+
+class Toy(Stepper):
+    """A 'solver' that diverges whenever the step is larger than max_dt (at times after fail_after)."""
+
+    def __init__(self, max_dt: float, fail_after: float = 0.0):
+        self.max_dt, self.fail_after = max_dt, fail_after
+        self.state, self.saved, self.trials = 0.0, 0.0, []
+
+    def save(self):
+        self.saved = self.state
+
+    def restore(self):
+        self.state = self.saved
+
+    def predict(self, t, dt):
+        self.state = float("nan")  # a failed attempt leaves garbage behind
+
+    def solve(self, t, dt):
+        self.trials.append(dt)
+        if t >= self.fail_after and dt > self.max_dt:
+            raise SolverError("DIVERGED_LINE_SEARCH", 3, 1.0)
+        self.state = t + dt
+        return SolveStats(2, 2, 0.0, "CONVERGED_FNORM_ABS")
+
+    def accept(self, t, dt):
+        assert self.state == pytest.approx(t)
+
+
+def test_cutback_retry_grow_and_output_times():
+    toy = Toy(max_dt=0.03)
+    infos = toy.run(TimeControl(end=1.0, dt_initial=0.1, dt_min=1e-4, dt_max=0.2, output_times=[0.5, 1.0]))
+    assert infos[-1].time == 1.0 and any(i.time == 0.5 for i in infos)
+    assert infos[0].cutbacks == 2 and infos[0].dt == pytest.approx(0.025)  # 0.1 -> 0.05 -> 0.025
+    assert all(i.dt <= 0.03 + 1e-15 for i in infos)
+    assert max(toy.trials) > 0.03  # it keeps trying to grow after easy steps
+    assert sum(i.output for i in infos) == 2
+
+
+def test_gives_up_below_dt_min_with_the_last_good_time():
+    toy = Toy(max_dt=1e-6, fail_after=0.3)
+    with pytest.raises(SteppingError) as err:
+        toy.run(TimeControl(end=1.0, dt_initial=0.1, dt_min=1e-3, dt_max=0.1))
+    assert err.value.t == pytest.approx(0.3) and toy.state == pytest.approx(0.3)
+    assert "DIVERGED_LINE_SEARCH" in str(err.value) and "dt_min" in str(err.value)
+
+
+def test_failed_run_keeps_readable_history(tmp_path):
+    """A run whose Newton budget is too small stops with RunError naming where and why; history.csv is intact."""
+    scene = load_scene(None, ["motion.final_depth_mm=0.03", "solver.max_iterations=3", "solver.max_cutbacks=2",
+                              "output.render=false", "output.plots=false"])
+    with pytest.raises(RunError) as err:
+        run(scene, tmp_path, log=lambda m: None)
+    msg = str(err.value)
+    assert "run stopped at t =" in msg and "DIVERGED_MAX_IT" in msg and str(tmp_path) in msg
+    with open(tmp_path / "history.csv") as f:
+        rows = list(csv.DictReader(f))
+    for row in rows:
+        assert float(row["reaction_force_N"]) >= 0.0
+    assert (tmp_path / "scene.toml").exists()
