@@ -50,7 +50,7 @@ class GeneralizedAlpha(Stepper):
         self.u_alpha = (1.0 - self.af) * u + self.af * self.u_n
         a_alpha = (1.0 - self.am) * self.a_new + self.am * self.a_n
         v, du = ufl.TestFunction(V), ufl.TrialFunction(V)
-        F = mass(a_alpha, v) + ufl.derivative(energy(self.u_alpha), u, v) / (1.0 - self.af)
+        F = mass(a_alpha, v) + (1.0 / (1.0 - self.af)) * ufl.derivative(energy(self.u_alpha), u, v)
         self.solver = NonlinearSolver(F, ufl.derivative(F, u, du), u, bcs, solver_options, **kw)
         self.kinetic_form = dolfinx.fem.form(0.5 * mass(self.v_n, self.v_n))
         self.u_alpha_out = dolfinx.fem.Function(V, name="displacement_alpha")

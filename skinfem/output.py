@@ -28,7 +28,7 @@ class History:
     def append(self, row: dict) -> None:
         self.rows.append(row)
         if self.rank == 0:
-            self._w.writerow({k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in row.items()})
+            self._w.writerow({k: (f"{v:.12g}" if isinstance(v, float) else v) for k, v in row.items()})
             self._f.flush()
 
     def close(self) -> None:

@@ -35,14 +35,19 @@ def sphere_fine():
     return s, _quiet(s)
 
 
-def test_sphere_matches_hertz_and_sneddon(sphere_fine):
-    """delta <= R/5: within 3 % of Hertz and 2 % of Sneddon's exact sphere at every step."""
+def test_sphere_matches_sneddon_and_hertz(sphere_fine):
+    """Within 2 % of Sneddon's exact (linear, true sphere) solution at every depth up to R/5, within 1 % at the
+    first step (R/30), and within 3 % of Hertz (paraboloid) up to R/10. Hertz itself is 2 % above Sneddon at R/5."""
     s, r = sphere_fine
     layer = s.skin.layers[0]
     for row in r.rows:
         d, F = row["needle_depth_mm"], row["reaction_force_N"]
-        assert F / hertz_force(layer, R_TIP, d) == pytest.approx(1.0, abs=0.03), d
         assert F / sneddon_sphere_force(layer, R_TIP, d) == pytest.approx(1.0, abs=0.02), d
+        if d <= R_TIP / 10 + 1e-12:
+            assert F / hertz_force(layer, R_TIP, d) == pytest.approx(1.0, abs=0.03), d
+    first = r.rows[0]
+    assert first["reaction_force_N"] / sneddon_sphere_force(layer, R_TIP, first["needle_depth_mm"]) == \
+        pytest.approx(1.0, abs=0.01)
 
 
 def test_needle_force_balances_support_reactions(sphere_fine):

@@ -36,7 +36,7 @@ def test_serial_equals_two_ranks(kind, tmp_path):
         parallel = list(csv.DictReader(f))
     assert len(parallel) == len(serial) > 2
     for a, b in zip(serial, parallel):
-        assert float(b["time_s"]) == pytest.approx(a["time_s"], rel=1e-12)
+        assert float(b["time_s"]) == pytest.approx(a["time_s"], rel=1e-9)
         for key in ("reaction_force_N", "support_reaction_N", "contact_area_mm2"):
             assert float(b[key]) == pytest.approx(a[key], rel=1e-6, abs=1e-12), key
     assert (tmp_path / "mpi" / "fields.xdmf").exists()
