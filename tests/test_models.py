@@ -1,0 +1,23 @@
+"""The same indentation in different models: the axisymmetric 2D model and the 3D quarter model agree (3 %)."""
+
+from __future__ import annotations
+
+import pytest
+
+from skinfem.run import run
+from skinfem.scene import load_scene
+
+COMMON = ["motion.final_depth_mm=0.01", "mesh.size_path_mm=0.005", "mesh.fine_radius_mm=0.03",
+          "solver.dt_initial_s=0.03", "solver.dt_max_s=0.03", "output.render=false", "output.xdmf=false",
+          "output.plots=false"]
+
+
+def test_axisymmetric_and_quarter_agree():
+    """The paper's two-layer skin and rounded tip, indented 10 um: whole-needle forces within 3 % at each step."""
+    rows = {kind: run(load_scene(None, [f'skin.model="{kind}"', *COMMON]), None, log=lambda m: None).rows
+            for kind in ("axisymmetric", "quarter")}
+    assert len(rows["axisymmetric"]) == len(rows["quarter"]) >= 3
+    for a, q in zip(rows["axisymmetric"], rows["quarter"]):
+        assert q["needle_depth_mm"] == pytest.approx(a["needle_depth_mm"], rel=1e-12)
+        assert q["reaction_force_N"] == pytest.approx(a["reaction_force_N"], rel=0.03)
+        assert q["support_reaction_N"] == pytest.approx(q["reaction_force_N"], rel=1e-6)
