@@ -85,6 +85,20 @@ def build(scene, comm: MPI.Comm = MPI.COMM_WORLD) -> Model:
     return Model(msh, ct, ft, ctx, [layer.name for layer in scene.skin.layers], sym, replicas)
 
 
+def export(scene, path) -> None:
+    """Write the scene's gmsh mesh (with its physical groups) to ``path`` (.msh), for inspection in gmsh."""
+    import gmsh
+
+    gmsh.initialize(interruptible=False)
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.model.add("skin")
+        _geometry(scene)
+        gmsh.write(str(path))
+    finally:
+        gmsh.finalize()
+
+
 def _geometry(scene) -> None:
     import gmsh
 

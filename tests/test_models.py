@@ -21,3 +21,21 @@ def test_axisymmetric_and_quarter_agree():
         assert q["needle_depth_mm"] == pytest.approx(a["needle_depth_mm"], rel=1e-12)
         assert q["reaction_force_N"] == pytest.approx(a["reaction_force_N"], rel=0.03)
         assert q["support_reaction_N"] == pytest.approx(q["reaction_force_N"], rel=1e-6)
+
+
+def test_dynamic_matches_quasi_static_at_slow_speed():
+    """At 0.36 mm/s inertia is negligible (loading time 0.1 s vs the skin's ~1e-4 s lowest period): the
+    generalized-alpha run's force (at the alpha-level depth) equals the quasi-static force there within 1 %."""
+    import numpy as np
+
+    base = ["motion.final_depth_mm=0.02", "output.render=false", "output.xdmf=false", "output.plots=false"]
+    qs = run(load_scene(None, base), None, log=lambda m: None).rows
+    dyn = run(load_scene(None, base + ['solver.analysis="dynamic"']), None, log=lambda m: None).rows
+    d_qs = np.array([0.0] + [r["needle_depth_mm"] for r in qs])
+    f_qs = np.array([0.0] + [r["reaction_force_N"] for r in qs])
+    checked = 0
+    for r in dyn:
+        if r["needle_depth_mm"] > 0.005:
+            assert r["reaction_force_N"] == pytest.approx(np.interp(r["needle_depth_mm"], d_qs, f_qs), rel=0.01)
+            checked += 1
+    assert checked >= 3
