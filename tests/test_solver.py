@@ -1,0 +1,61 @@
+"""The SNES owner: its options leave PETSc's global database, a non-finite residual (det F <= 0) is a domain error,
+and divergence raises SolverError naming PETSc's reason."""
+
+from __future__ import annotations
+
+import dolfinx
+import numpy as np
+import pytest
+import ufl
+from mpi4py import MPI
+from petsc4py import PETSc
+
+from skinfem import ogden
+from skinfem.solver import NonlinearSolver, SolverError
+
+
+def _block(initial):
+    msh = dolfinx.mesh.create_unit_square(MPI.COMM_WORLD, 2, 2)
+    V = dolfinx.fem.functionspace(msh, ("Lagrange", 1, (2,)))
+    u = dolfinx.fem.Function(V)
+    u.interpolate(initial)
+    I = ufl.Identity(3)
+    g = ufl.grad(u)
+    F = ufl.as_tensor([[1 + g[0, 0], g[0, 1], 0], [g[1, 0], 1 + g[1, 1], 0], [0, 0, 1]])
+    Wi, U = ogden.split_energy(F, [1.0], [2.0], 20.0)
+    E = (Wi + U) * ufl.dx
+    v, du = ufl.TestFunction(V), ufl.TrialFunction(V)
+    R = ufl.derivative(E, u, v)
+    fdim = msh.topology.dim - 1
+    left = dolfinx.mesh.locate_entities_boundary(msh, fdim, lambda x: np.isclose(x[0], 0.0))
+    bc = dolfinx.fem.dirichletbc(np.zeros(2), dolfinx.fem.locate_dofs_topological(V, fdim, left), V)
+    return u, R, ufl.derivative(R, u, du), [bc]
+
+
+def test_options_are_private_and_removed():
+    u, R, J, bcs = _block(lambda x: np.zeros((2, x.shape[1])))
+    s = NonlinearSolver(R, J, u, bcs, options={"snes_max_it": 7, "ksp_type": "gmres"})
+    assert s.prefix not in str(PETSc.Options().getAll())
+    assert s.snes.getOptionsPrefix() == s.prefix
+    assert s.snes.getTolerances()[3] == 7 and s.snes.getKSP().getType() == "gmres"
+    assert s.snes.getType() == "newtonls"
+    stats = s.solve()  # already in equilibrium: converges at once
+    assert stats.newton == 0 and stats.reason.startswith("CONVERGED")
+
+
+def test_inverted_elements_are_a_domain_error():
+    """Start from a state with det F < 0 everywhere: the residual is NaN and SNES stops with a domain error."""
+    u, R, J, bcs = _block(lambda x: np.vstack([-2.0 * x[0], 0.0 * x[1]]))
+    s = NonlinearSolver(R, J, u, [])
+    with pytest.raises(SolverError) as err:
+        s.solve()
+    assert err.value.reason == "DIVERGED_FUNCTION_DOMAIN"
+    assert "DIVERGED_FUNCTION_DOMAIN" in str(err.value)
+
+
+def test_iteration_budget_gives_typed_error():
+    u, R, J, bcs = _block(lambda x: np.vstack([0.3 * x[0] ** 2, 0.1 * x[1] * x[0]]))
+    s = NonlinearSolver(R, J, u, bcs, max_it=1, rtol=1e-14, atol=1e-14)
+    with pytest.raises(SolverError) as err:
+        s.solve()
+    assert err.value.reason == "DIVERGED_MAX_IT" and err.value.iterations == 1
