@@ -32,6 +32,25 @@ DEFAULT_OPTIONS = {
 }
 
 
+def rigid_body_modes(V, template: PETSc.Vec) -> PETSc.NullSpace:
+    """Orthonormal rigid-body modes of a vector Lagrange space (near-nullspace for algebraic multigrid)."""
+    gdim = V.mesh.geometry.dim
+    n = V.dofmap.index_map.size_local
+    x = V.tabulate_dof_coordinates()[:n, :gdim]
+    modes = [template.duplicate() for _ in range(3 if gdim == 2 else 6)]
+    for i in range(gdim):
+        modes[i].array.reshape(-1, gdim)[:, i] = 1.0
+    rotations = [(0, 1)] if gdim == 2 else [(0, 1), (1, 2), (2, 0)]
+    for m, (i, j) in zip(modes[gdim:], rotations):
+        a = m.array.reshape(-1, gdim)
+        a[:, i], a[:, j] = -x[:, j], x[:, i]
+    for k, m in enumerate(modes):  # Gram-Schmidt
+        for prev in modes[:k]:
+            m.axpy(-m.dot(prev), prev)
+        m.scale(1.0 / m.norm())
+    return PETSc.NullSpace().create(vectors=modes)
+
+
 class SolverError(RuntimeError):
     """A nonlinear solve that did not converge; ``reason`` is PETSc's SNESConvergedReason name."""
 
@@ -70,6 +89,8 @@ class NonlinearSolver:
                   "snes_max_it": max_it, **(options or {})}
         for k, v in merged.items():
             opts[self.prefix + k] = v
+        if merged.get("pc_type") == "gamg":
+            self.A.setNearNullSpace(rigid_body_modes(u.function_space, self.b))
         self.snes.setFunction(self._residual, self.b)
         self.snes.setJacobian(self._jacobian, self.A)
         self.snes.setFromOptions()
