@@ -10,6 +10,7 @@ benchmarks/output/indentation.md.
 from __future__ import annotations
 
 import argparse
+import math
 import platform
 import time
 from datetime import date
@@ -32,21 +33,31 @@ def study(model: str, depth_mm: float, refines: list[float], extra: list[str]) -
         r = run(scene, None, log=lambda m: None)
         wall = time.perf_counter() - t0
         rows.append(dict(model=model, depth_um=depth_mm * 1e3, refine=ref, h_um=scene.mesh.h_path * 1e3,
+                         history=[(x["needle_depth_mm"], x["reaction_force_N"]) for x in r.rows],
                          dofs=r.dofs, wall_s=wall, steps=r.steps, newton_per_step=r.newton / r.steps,
                          krylov_per_step=r.krylov / r.steps, cutbacks=r.cutbacks,
                          peak_force_N=max(x["reaction_force_N"] for x in r.rows)))
         if MPI.COMM_WORLD.rank == 0:
-            print(rows[-1], flush=True)
+            print({k: v for k, v in rows[-1].items() if k != "history"}, flush=True)
     f = [x["peak_force_N"] for x in rows]
     extrap = None
     if len(f) == 3 and (f[1] - f[0]) * (f[2] - f[1]) > 0 and abs(f[1] - f[0]) > abs(f[2] - f[1]):
         r = refines[1] / refines[0]
-        p = max(0.5, min(6.0, __import__("math").log(abs((f[1] - f[0]) / (f[2] - f[1]))) / __import__("math").log(r)))
+        p = max(0.5, min(6.0, math.log(abs((f[1] - f[0]) / (f[2] - f[1]))) / math.log(r)))
         extrap = f[2] + (f[2] - f[1]) / (r**p - 1)
     for x in rows:
         x["err_vs_finest"] = x["peak_force_N"] / f[-1] - 1
         x["err_vs_extrap"] = (x["peak_force_N"] / extrap - 1) if extrap else float("nan")
     return rows
+
+
+def force_at(history: list[tuple[float, float]], depth: float) -> float:
+    """Force (N) at ``depth`` (mm) by linear interpolation of a (depth, force) history."""
+    pts = [(0.0, 0.0)] + history
+    for (d0, f0), (d1, f1) in zip(pts, pts[1:]):
+        if d0 <= depth <= d1:
+            return f0 + (f1 - f0) * (depth - d0) / (d1 - d0)
+    raise ValueError(f"depth {depth} mm outside the history")
 
 
 def main() -> None:
@@ -59,19 +70,23 @@ def main() -> None:
         rows += study("quarter", 0.02, [0.4, 0.6, 0.8], ["mesh.fine_radius_mm=0.04"])
     else:
         rows += study("axisymmetric", 0.1, [1.0, 2.0, 4.0], [])
-        rows += study("quarter", 0.02, [0.5, 0.75, 1.0], ["mesh.fine_radius_mm=0.04"])
+        rows += study("quarter", 0.02, [0.5, 0.7071, 1.0], ["mesh.fine_radius_mm=0.04"])
+    axi = [x for x in rows if x["model"] == "axisymmetric"][-1]
+    for x in rows:
+        d = x["depth_um"] * 1e-3
+        x["vs_axi"] = x["peak_force_N"] / force_at(axi["history"], d) - 1
     if MPI.COMM_WORLD.rank != 0:
         return
     head = ("| model | depth (um) | h at path (um) | DOFs | wall (s) | steps | Newton/step | Krylov/step | "
-            "peak force (mN) | error vs finest | error vs extrapolated |")
+            "peak force (mN) | vs finest | vs extrapolated | vs finest axisymmetric |")
     lines = [f"Indentation benchmark, {date.today()}, {platform.node()} ({platform.machine()}, "
              f"{MPI.COMM_WORLD.size} rank(s)), skinfem defaults (P2, MUMPS Cholesky)", "", head,
-             "|" + "---|" * 11]
+             "|" + "---|" * 12]
     for x in rows:
         lines.append(f"| {x['model']} | {x['depth_um']:.0f} | {x['h_um']:.2f} | {x['dofs']} | {x['wall_s']:.1f} | "
                      f"{x['steps']} | {x['newton_per_step']:.1f} | {x['krylov_per_step']:.1f} | "
                      f"{x['peak_force_N'] * 1e3:.4f} | {x['err_vs_finest'] * 100:+.2f} % | "
-                     f"{x['err_vs_extrap'] * 100:+.2f} % |")
+                     f"{x['err_vs_extrap'] * 100:+.2f} % | {x['vs_axi'] * 100:+.2f} % |")
     text = "\n".join(lines) + "\n"
     print(text)
     out = Path(__file__).resolve().parent / "output"
