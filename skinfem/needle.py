@@ -44,6 +44,14 @@ class RoundedCone:
         in_cap = ops.lt(rho * math.sin(th) + (zeta - R) * math.cos(th), 0.0)
         return ops.where(in_cap, sphere, flank)
 
+    def outline(self, n: int = 400) -> np.ndarray:
+        """Points (rho, zeta) along the profile from the tip to the base (mm)."""
+        R, th = self.tip_radius, self.half_angle
+        phi = np.linspace(-math.pi / 2, -th, n // 4)
+        cap = np.c_[R * np.cos(phi), R + R * np.sin(phi)]
+        s = np.linspace(0.0, (self.length - cap[-1, 1]) / math.cos(th), n)
+        return np.r_[cap, cap[-1] + np.c_[s * math.sin(th), s * math.cos(th)]]
+
     def contact_radius_at(self, depth: float) -> float:
         """Radius (mm) where the undeformed surface meets the needle when its tip is ``depth`` below it."""
         R, th = self.tip_radius, self.half_angle
@@ -71,6 +79,12 @@ class Frustum:
         corner = ops.And(ops.gt(rho, a), ops.And(ops.lt(zeta, 0.0),
                                                   ops.lt((rho - a) * math.sin(th) + zeta * math.cos(th), 0.0)))
         return ops.where(corner, corner_dist, ops.max(-zeta, flank))
+
+    def outline(self, n: int = 400) -> np.ndarray:
+        a, th = self.tip_radius, self.half_angle
+        s = np.linspace(0.0, self.length / math.cos(th), n)
+        return np.r_[np.c_[np.linspace(0.0, a, n // 4), np.zeros(n // 4)],
+                     np.c_[a + s * math.sin(th), s * math.cos(th)]]
 
     def contact_radius_at(self, depth: float) -> float:
         return self.tip_radius + depth * math.tan(self.half_angle)

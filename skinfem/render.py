@@ -26,8 +26,9 @@ def _with_display():
     return proc
 
 
-def deformed_png(u1, vm_cells: np.ndarray, path: Path, title: str) -> None:
-    """Write ``path`` (PNG) from the P1 displacement u1 and per-cell von Mises (this rank's cells)."""
+def deformed_png(u1, vm_cells: np.ndarray, path: Path, title: str, window=None, outline=None) -> None:
+    """Write ``path`` (PNG) from the P1 displacement u1 and per-cell von Mises (this rank's cells).
+    2D: ``window`` = (xmax, zmin) crops the view around the needle; ``outline`` (N x 2) draws the needle."""
     import dolfinx.plot
     import pyvista
 
@@ -42,9 +43,14 @@ def deformed_png(u1, vm_cells: np.ndarray, path: Path, title: str) -> None:
         ncell = grid.n_cells
         grid.cell_data["von Mises (MPa)"] = vm_cells[:ncell]
         warped = grid.warp_by_vector("u", factor=1.0)
+        if gdim == 2 and window is not None:
+            warped = warped.clip_box([-1.0, window[0], window[1], 1.0, -1.0, 1.0], invert=False)
         pl = pyvista.Plotter(off_screen=True, window_size=(900, 700))
-        pl.add_mesh(warped, scalars="von Mises (MPa)", cmap="viridis", show_edges=False,
-                    scalar_bar_args={"title": "von Mises (MPa)"})
+        pl.add_mesh(warped, scalars="von Mises (MPa)", cmap="viridis", show_edges=True, edge_color="gray",
+                    line_width=0.3, scalar_bar_args={"title": "von Mises (MPa)"})
+        if outline is not None:
+            pts = np.c_[outline, np.full(len(outline), 1e-6)]
+            pl.add_mesh(pyvista.lines_from_points(pts), color="red", line_width=3)
         pl.add_text(title, font_size=9)
         if gdim == 2:
             pl.view_xy()

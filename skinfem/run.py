@@ -206,7 +206,16 @@ def _render(problem, vm_cells, path, title, say) -> None:
 
     u1 = dolfinx.fem.Function(dolfinx.fem.functionspace(msh, ("Lagrange", 1, (msh.geometry.dim,))))
     u1.interpolate(problem.u)
+    window = outline = None
+    if msh.geometry.dim == 2:
+        sc = problem.scene
+        size = min(sc.skin.radius_mm, 4.0 * problem.shape.contact_radius_at(-float(problem.tip.value)) + 0.05)
+        window = (size, -min(sc.skin.depth_mm, size))
+        pts = problem.shape.outline()
+        pts = pts[pts[:, 0] <= size]
+        outline = np.c_[pts[:, 0], pts[:, 1] + float(problem.tip.value)]
+        outline = outline[outline[:, 1] <= 0.3 * size]
     try:
-        deformed_png(u1, vm_cells, path, title)
+        deformed_png(u1, vm_cells, path, title, window, outline)
     except Exception as err:  # a picture must not cost the run; say why it is missing
         say(f"skinfem: deformed.png not written: {err}")

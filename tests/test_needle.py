@@ -15,18 +15,15 @@ SHAPES = [RoundedCone(0.02, 0.1, 0.6), RoundedCone(0.005, 0.1, 0.6), Frustum(0.0
 
 def profile(shape, n=200001) -> np.ndarray:
     """Points (rho, zeta) densely along the needle's outline from the axis to the base."""
-    if isinstance(shape, RoundedCone):
-        R, th = shape.tip_radius, shape.half_angle
-        phi = np.linspace(-math.pi / 2, -th, n // 4)  # cap from the tip to the tangent point
-        cap = np.c_[R * np.cos(phi), R + R * np.sin(phi)]
-        t0 = cap[-1]
-        s = np.linspace(0.0, (shape.length - t0[1]) / math.cos(th), n)
-        flank = t0 + np.c_[s * math.sin(th), s * math.cos(th)]
-        return np.r_[cap, flank]
-    a, th = shape.tip_radius, shape.half_angle
-    flat = np.c_[np.linspace(0, a, n // 4), np.zeros(n // 4)]
-    s = np.linspace(0, shape.length / math.cos(th), n)
-    return np.r_[flat, np.c_[a + s * math.sin(th), s * math.cos(th)]]
+    return shape.outline(n)
+
+
+def test_outline_lies_on_the_shape_and_reaches_the_base():
+    for shape in SHAPES:
+        p = shape.outline(1001)
+        assert p[0, 0] == pytest.approx(0.0) and p[0, 1] == pytest.approx(0.0, abs=1e-15)
+        assert p[-1] == pytest.approx([shape.base_radius, shape.length], rel=1e-9)
+        assert np.all(np.diff(p[:, 1]) >= -1e-15)
 
 
 @pytest.mark.parametrize("shape", SHAPES, ids=repr)
