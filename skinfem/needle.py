@@ -14,8 +14,10 @@ from types import SimpleNamespace
 import numpy as np
 import ufl
 
-NUMPY = SimpleNamespace(sqrt=np.sqrt, where=np.where, max=np.maximum, And=np.logical_and, lt=np.less, gt=np.greater)
-UFL = SimpleNamespace(sqrt=ufl.sqrt, where=ufl.conditional, max=ufl.max_value, And=ufl.And, lt=ufl.lt, gt=ufl.gt)
+NUMPY = SimpleNamespace(sqrt=np.sqrt, where=np.where, max=np.maximum, min=np.minimum, And=np.logical_and,
+                        lt=np.less, gt=np.greater)
+UFL = SimpleNamespace(sqrt=ufl.sqrt, where=ufl.conditional, max=ufl.max_value, min=ufl.min_value, And=ufl.And,
+                      lt=ufl.lt, gt=ufl.gt)
 
 
 @dataclass(frozen=True)

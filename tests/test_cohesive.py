@@ -1,0 +1,121 @@
+"""Cohesive patch tests: a stiff block bonded to a rigid base by the bilinear BK law, pulled (mode I), sheared
+(mode II) or both (mode mix 0.5) under displacement control. The traction follows the bilinear curve, the work of
+separation equals Gc x area within 2 %, unloading and reloading follow the secant, and the BK onset and toughness
+at a mode mix of 0.5 match the formula. (The law is not wired into runs yet: groundwork for puncture.)"""
+
+from __future__ import annotations
+
+import dolfinx
+import dolfinx.fem.petsc
+import numpy as np
+import pytest
+import ufl
+from mpi4py import MPI
+
+from skinfem import ogden
+from skinfem.cohesive import BilinearBK
+from skinfem.kinematics import Kinematics
+from skinfem.needle import NUMPY
+from skinfem.solver import NonlinearSolver
+
+LAW = BilinearBK.paper(K=500.0)  # K: onset at 1.5e-3 mm, 1.5 % of the final opening 0.102 mm
+
+
+def pull(direction: tuple[float, float], path: np.ndarray):
+    """Block [0,1]^2 (mm, 1 mm thick) on the cohesive interface y = 0; the top moves by path[k] * direction.
+    Returns (opening_n, opening_t, traction_n, traction_t) per step, at the interface (uniform)."""
+    msh = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, 2, 2)
+    V = dolfinx.fem.functionspace(msh, ("Lagrange", 1, (2,)))
+    u = dolfinx.fem.Function(V)
+    Q = dolfinx.fem.functionspace(msh, ("Lagrange", 1))
+    kappa = dolfinx.fem.Function(Q)
+    kin = Kinematics("plane-strain", ufl.SpatialCoordinate(msh))
+    # a block ~1e5 x stiffer than the interface: its Poisson contraction adds < 1e-4 of a spurious mode mix
+    Wi, U = ogden.split_energy(kin.F(u), [1e5], [2.0], 2e6)
+    v, du = ufl.TestFunction(V), ufl.TrialFunction(V)
+    fdim = 1
+    bottom = dolfinx.mesh.locate_entities_boundary(msh, fdim, lambda x: np.isclose(x[1], 0.0))
+    top = dolfinx.mesh.locate_entities_boundary(msh, fdim, lambda x: np.isclose(x[1], 1.0))
+    tags = dolfinx.mesh.meshtags(msh, fdim, bottom, np.full(bottom.size, 1, dtype=np.int32))
+    ds = ufl.Measure("ds", msh, subdomain_data=tags, metadata={"quadrature_rule": "vertex", "quadrature_degree": 1})
+    tn, tt = LAW.traction(u[1], u[0], kappa)
+    R = ufl.derivative(Wi * ufl.dx + U * ufl.dx, u, v) + (tn * v[1] + tt * v[0]) * ds(1)
+    g = dolfinx.fem.Constant(msh, np.zeros(2))
+    bc = dolfinx.fem.dirichletbc(g, dolfinx.fem.locate_dofs_topological(V, fdim, top), V)
+    solver = NonlinearSolver(R, ufl.derivative(R, u, du), u, [bc], rtol=1e-10, atol=1e-9, max_it=40)
+    forms = [dolfinx.fem.form(f * ds(1)) for f in (u[1], u[0], tn, tt)]
+    node_dofs = dolfinx.fem.locate_dofs_topological(V, fdim, bottom)
+    k_dofs = dolfinx.fem.locate_dofs_topological(Q, fdim, bottom)
+    out = []
+    for s in path:
+        g.value[:] = s * np.asarray(direction)
+        solver.solve()
+        out.append([dolfinx.fem.assemble_scalar(f) for f in forms])  # interface length 1: means = integrals
+        un = u.x.array.reshape(-1, 2)[node_dofs]
+        lam = LAW.effective_opening(un[:, 1], un[:, 0] ** 2)
+        kappa.x.array[k_dofs] = np.maximum(kappa.x.array[k_dofs], lam)
+    return np.array(out)
+
+
+def bilinear(law: BilinearBK, lam: np.ndarray, B: float, kappa: np.ndarray | None = None) -> np.ndarray:
+    """Effective traction K (1 - D) lam of the analytic law (MPa)."""
+    d0, df = law.onset_final(B)
+    m = np.maximum(lam if kappa is None else np.maximum(kappa, lam), 1e-300)
+    D = np.clip(df * (m - d0) / (m * (df - d0)), 0.0, 1.0)
+    return law.K * (1 - D) * lam
+
+
+def work(opening: np.ndarray, traction: np.ndarray) -> float:
+    return float(np.sum(0.5 * (traction[1:] + traction[:-1]) * np.diff(opening)))
+
+
+@pytest.mark.parametrize("mode", ["I", "II"])
+def test_pure_mode_curve_and_toughness(mode):
+    end = 1.15 * (2 * LAW.Gn / LAW.Tn if mode == "I" else 2 * LAW.Gt / LAW.Tt)  # past the final opening
+    path = np.r_[np.linspace(0, 0.003, 31)[:-1], np.linspace(0.003, end, 400)]
+    direction = (0.0, 1.0) if mode == "I" else (1.0, 0.0)
+    r = pull(direction, path)
+    i = 0 if mode == "I" else 1
+    opening, traction = r[:, i], r[:, 2 + i]
+    B = 0.0 if mode == "I" else 1.0
+    assert np.abs(traction - bilinear(LAW, np.abs(opening), B)).max() < 1e-3 * max(LAW.Tn, LAW.Tt)
+    T, G = (LAW.Tn, LAW.Gn) if mode == "I" else (LAW.Tt, LAW.Gt)
+    assert traction.max() == pytest.approx(T, rel=0.02)  # peak at the onset (sampled)
+    assert work(opening, traction) == pytest.approx(G, rel=0.02)
+    assert abs(traction[-1]) < 1e-9 and abs(r[-1, 3 - i]) < 1e-6  # fully separated; no spurious other mode
+    assert np.abs(r[:, 1 - i]).max() < 1e-4 * np.abs(opening).max()  # the other opening stays negligible
+
+
+def test_unloading_and_reloading_follow_the_secant():
+    path = np.r_[np.linspace(0, 0.05, 120), np.linspace(0.05, 0.01, 40), np.linspace(0.01, 0.05, 40),
+                 np.linspace(0.05, 0.08, 40)]
+    r = pull((0.0, 1.0), path)
+    dn, tn = r[:, 0], r[:, 2]
+    turn = 119
+    secant = tn[turn] / dn[turn]
+    for k in range(turn, turn + 80):
+        assert tn[k] == pytest.approx(secant * dn[k], rel=1e-4)  # no healing, no further damage
+    beyond = slice(turn + 81, None)
+    assert np.allclose(tn[beyond], bilinear(LAW, dn[beyond], 0.0), rtol=1e-3, atol=1e-6)
+    # compression: no interpenetration beyond the penalty, no damage growth
+    assert LAW.traction(-1e-3, 0.0, 0.05, ops=NUMPY)[0] == pytest.approx(-LAW.K * 1e-3)
+
+
+def test_bk_mixed_mode_half():
+    """Equal normal and tangential opening (mode mix B = 0.5): onset and work of separation from the BK formula."""
+    path = np.r_[np.linspace(0, 0.003, 31)[:-1], np.linspace(0.003, 0.1, 300)]
+    r = pull((1.0, 1.0), path)
+    dn, dt, tn, tt = r.T
+    lam, t = np.hypot(dn, dt), np.hypot(tn, tt)
+    assert np.allclose(dt[1:] / dn[1:], 1.0, rtol=1e-2, atol=0)  # the mix stays at 0.5 (within 1 %)
+    d0, df = LAW.onset_final(0.5)
+    assert d0 == pytest.approx(np.sqrt((LAW.Tn**2 + LAW.Tt**2) / 2) / LAW.K)
+    assert lam[np.argmax(t)] == pytest.approx(d0, rel=0.05)
+    assert np.abs(t - bilinear(LAW, lam, 0.5)).max() < 1e-3 * LAW.Tn
+    assert work(lam, t) == pytest.approx(LAW.toughness(0.5), rel=0.02)
+    assert LAW.toughness(0.5) == pytest.approx(0.5 * (LAW.Gn + LAW.Gt))
+
+
+def test_law_rejects_inconsistent_parameters():
+    with pytest.raises(ValueError, match="must exceed the onset"):
+        BilinearBK.paper(K=2.9)  # the paper's printed K: onset 0.25 mm beyond the final opening 0.10 mm
