@@ -33,12 +33,11 @@ def study(model: str, depth_mm: float, refines: list[float], extra: list[str]) -
         r = run(scene, None, log=lambda m: None)
         wall = time.perf_counter() - t0
         rows.append(dict(model=model, depth_um=depth_mm * 1e3, refine=ref, h_um=scene.mesh.h_path * 1e3,
-                         history=[(x["needle_depth_mm"], x["reaction_force_N"]) for x in r.rows],
                          dofs=r.dofs, wall_s=wall, steps=r.steps, newton_per_step=r.newton / r.steps,
                          krylov_per_step=r.krylov / r.steps, cutbacks=r.cutbacks,
                          peak_force_N=max(x["reaction_force_N"] for x in r.rows)))
         if MPI.COMM_WORLD.rank == 0:
-            print({k: v for k, v in rows[-1].items() if k != "history"}, flush=True)
+            print(rows[-1], flush=True)
     f = [x["peak_force_N"] for x in rows]
     extrap = None
     if len(f) == 3 and (f[1] - f[0]) * (f[2] - f[1]) > 0 and abs(f[1] - f[0]) > abs(f[2] - f[1]):
@@ -49,15 +48,6 @@ def study(model: str, depth_mm: float, refines: list[float], extra: list[str]) -
         x["err_vs_finest"] = x["peak_force_N"] / f[-1] - 1
         x["err_vs_extrap"] = (x["peak_force_N"] / extrap - 1) if extrap else float("nan")
     return rows
-
-
-def force_at(history: list[tuple[float, float]], depth: float) -> float:
-    """Force (N) at ``depth`` (mm) by linear interpolation of a (depth, force) history."""
-    pts = [(0.0, 0.0)] + history
-    for (d0, f0), (d1, f1) in zip(pts, pts[1:]):
-        if d0 <= depth <= d1:
-            return f0 + (f1 - f0) * (depth - d0) / (d1 - d0)
-    raise ValueError(f"depth {depth} mm outside the history")
 
 
 def main() -> None:
@@ -71,14 +61,18 @@ def main() -> None:
     else:
         rows += study("axisymmetric", 0.1, [1.0, 2.0, 4.0], [])
         rows += study("quarter", 0.02, [0.5, 0.7071, 1.0], ["mesh.fine_radius_mm=0.04"])
-    axi = [x for x in rows if x["model"] == "axisymmetric"][-1]
+    # the independent reference for 3D: the finest axisymmetric level, run to the same depth
+    axi_refine = [x for x in rows if x["model"] == "axisymmetric"][-1]["refine"]
+    reference = {}
     for x in rows:
-        d = x["depth_um"] * 1e-3
-        x["vs_axi"] = x["peak_force_N"] / force_at(axi["history"], d) - 1
+        depth = x["depth_um"] * 1e-3
+        if depth not in reference:
+            reference[depth] = study("axisymmetric", depth, [axi_refine], [])[0]["peak_force_N"]
+        x["vs_axi"] = x["peak_force_N"] / reference[depth] - 1
     if MPI.COMM_WORLD.rank != 0:
         return
     head = ("| model | depth (um) | h at path (um) | DOFs | wall (s) | steps | Newton/step | Krylov/step | "
-            "peak force (mN) | vs finest | vs extrapolated | vs finest axisymmetric |")
+            "peak force (mN) | vs finest | vs extrapolated | vs finest axisymmetric at that depth |")
     lines = [f"Indentation benchmark, {date.today()}, {platform.node()} ({platform.machine()}, "
              f"{MPI.COMM_WORLD.size} rank(s)), skinfem defaults (P2, MUMPS Cholesky)", "", head,
              "|" + "---|" * 12]
