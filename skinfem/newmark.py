@@ -44,11 +44,10 @@ class GeneralizedAlpha(Stepper):
         self.a_n = dolfinx.fem.Function(V, name="acceleration")
         msh = V.mesh
         self.dt = dolfinx.fem.Constant(msh, 1.0)
-        dt, b, g = self.dt, self.beta, self.gamma
-        self.a_new = (u - self.u_n - dt * self.v_n) / (b * dt**2) - (1.0 / (2.0 * b) - 1.0) * self.a_n
-        self.v_new = self.v_n + dt * ((1.0 - g) * self.a_n + g * self.a_new)
+        dt, b = self.dt, self.beta
+        a_new = (u - self.u_n - dt * self.v_n) / (b * dt**2) - (1.0 / (2.0 * b) - 1.0) * self.a_n
         self.u_alpha = (1.0 - self.af) * u + self.af * self.u_n
-        a_alpha = (1.0 - self.am) * self.a_new + self.am * self.a_n
+        a_alpha = (1.0 - self.am) * a_new + self.am * self.a_n
         v, du = ufl.TestFunction(V), ufl.TrialFunction(V)
         F = mass(a_alpha, v) + (1.0 / (1.0 - self.af)) * ufl.derivative(energy(self.u_alpha), u, v)
         self.solver = NonlinearSolver(F, ufl.derivative(F, u, du), u, bcs, solver_options, **kw)

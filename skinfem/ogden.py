@@ -58,12 +58,10 @@ def principal_sum(Cbar, alphas: Sequence[float], coeffs: Sequence[float]):
     return ufl.conditional(near, taylor, exact)
 
 
-def energy_density(F, mu: Sequence[float], alpha: Sequence[float], kappa: float, kappa_weight=1.0):
-    """Strain energy per reference volume (MPa = mJ/mm^3) of a 3x3 deformation gradient F.
-
-    ``kappa_weight`` lets the caller split the volumetric part off (returned separately by :func:`split_energy`)."""
+def energy_density(F, mu: Sequence[float], alpha: Sequence[float], kappa: float):
+    """Strain energy per reference volume (MPa = mJ/mm^3) of a 3x3 deformation gradient F."""
     dev, vol = split_energy(F, mu, alpha, kappa)
-    return dev + kappa_weight * vol
+    return dev + vol
 
 
 def split_energy(F, mu: Sequence[float], alpha: Sequence[float], kappa: float):

@@ -54,16 +54,15 @@ class Fields:
         ct = problem.model.cell_tags
         self.layer.x.array[ct.indices] = (ct.values // 10 - 1).astype(float)
         self.layer.x.scatter_forward()
-        self.problem = problem
+        self.pressure_expr = dolfinx.fem.Expression(problem.contact.pressure(problem.kin.position(problem.u)),
+                                                    self.pressure.function_space.element.interpolation_points())
 
     def write(self, t: float, u, vm_cells: np.ndarray) -> None:
+        """Write the fields at time t (s); ``u`` is the problem's displacement."""
         self.u1.interpolate(u)
         self.vm.x.array[: vm_cells.size] = vm_cells
         self.vm.x.scatter_forward()
-        p = self.problem
-        expr = dolfinx.fem.Expression(p.contact.pressure(p.kin.position(u)),
-                                      self.pressure.function_space.element.interpolation_points())
-        self.pressure.interpolate(expr)
+        self.pressure.interpolate(self.pressure_expr)
         for f in (self.u1, self.vm, self.layer, self.pressure):
             self.xdmf.write_function(f, t)
 
