@@ -39,3 +39,17 @@ def test_dynamic_matches_quasi_static_at_slow_speed():
             assert r["reaction_force_N"] == pytest.approx(np.interp(r["needle_depth_mm"], d_qs, f_qs), rel=0.01)
             checked += 1
     assert checked >= 3
+
+
+def test_half_and_quarter_agree():
+    """The half model (two mirrored quarters, meshed on their own) gives the quarter's whole-needle force: the
+    models differ only by their meshes (2 % at this coarse 10 um mesh)."""
+    coarse = ["motion.final_depth_mm=0.008", "mesh.size_path_mm=0.01", "mesh.size_far_mm=0.1",
+              "mesh.fine_radius_mm=0.03", "output.render=false", "output.xdmf=false", "output.plots=false"]
+    rows = {kind: run(load_scene(None, [f'skin.model="{kind}"', *coarse]), None, log=lambda m: None).rows
+            for kind in ("quarter", "half")}
+    assert len(rows["quarter"]) == len(rows["half"]) >= 5
+    for q, h in zip(rows["quarter"], rows["half"]):
+        if q["needle_depth_mm"] > 5e-4:
+            assert h["reaction_force_N"] == pytest.approx(q["reaction_force_N"], rel=0.02)
+            assert h["contact_area_mm2"] == pytest.approx(q["contact_area_mm2"], rel=0.1)
