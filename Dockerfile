@@ -8,6 +8,7 @@ RUN apt-get update \
  && rm -rf /var/lib/apt/lists/*
 COPY . /opt/skinfem
 RUN pip install --break-system-packages --no-deps --no-build-isolation /opt/skinfem
-ENV OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMP_NUM_THREADS=1
+ENV OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMP_NUM_THREADS=1 \
+    XDG_CONFIG_HOME=/opt/skinfem/env/config
 WORKDIR /work
 CMD ["skinfem", "--help"]
