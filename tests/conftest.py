@@ -11,12 +11,13 @@ from skinfem.scene import Scene, scene_from_dict
 
 def half_space(shape: str = "rounded-cone", depth: float = 0.004, h: float = 0.001, tip: float = 0.02,
                model: str = "axisymmetric", mu: float = 4.0991, alpha: float = 2.9814, size: float = 2.0,
-               **sections) -> Scene:
+               kappa: float | None = None, **sections) -> Scene:
     """A large homogeneous block (one Ogden layer) indented to ``depth`` mm: a stand-in for a half-space."""
     data = dict(
         title=f"half-space {shape}",
         skin=dict(model=model, radius_mm=size,
-                  layers=[dict(name="bulk", thickness_mm=size, mu_MPa=[mu], alpha=[alpha])]),
+                  layers=[dict(name="bulk", thickness_mm=size, mu_MPa=[mu], alpha=[alpha],
+                               **({} if kappa is None else {"bulk_modulus_MPa": kappa}))]),
         cohesive=dict(radius_mm=0.05, depth_mm=0.1),
         needle=dict(shape=shape, tip_radius_mm=tip, base_radius_mm=0.1, length_mm=0.6),
         motion=dict(velocity_mm_per_s=1.0, ramp_time_s=0.0, final_depth_mm=depth),
@@ -37,6 +38,16 @@ def plane_strain_modulus(layer) -> float:
 def hertz_force(layer, R: float, d: float) -> float:
     """Hertz: rigid sphere of radius R (mm) at depth d (mm) on an elastic half-space: F = 4/3 E* sqrt(R) d^1.5 (N)."""
     return 4.0 / 3.0 * plane_strain_modulus(layer) * math.sqrt(R) * d**1.5
+
+
+def sneddon_sphere_force(layer, R: float, d: float) -> float:
+    """Sneddon's exact linear-elastic rigid sphere: d = a/2 ln((R+a)/(R-a)), F = E*/2 ((a^2+R^2) ln(..) - 2aR)."""
+    lo, hi = 0.0, R * (1 - 1e-12)
+    for _ in range(200):
+        a = 0.5 * (lo + hi)
+        lo, hi = (a, hi) if 0.5 * a * math.log((R + a) / (R - a)) < d else (lo, a)
+    L = math.log((R + a) / (R - a))
+    return 0.5 * plane_strain_modulus(layer) * ((a * a + R * R) * L - 2 * a * R)
 
 
 def flat_punch_force(layer, a: float, d: float) -> float:

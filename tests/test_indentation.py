@@ -4,25 +4,13 @@ Boussinesq/Sneddon; convergence with mesh and penalty; equilibrium of needle for
 
 from __future__ import annotations
 
-import math
-
 import pytest
 
-from conftest import flat_punch_force, half_space, hertz_force, plane_strain_modulus
+from conftest import flat_punch_force, half_space, hertz_force, sneddon_sphere_force
 from skinfem.run import run
 
 R_TIP = 0.02
 NEO_HOOKE = dict(mu=1.0, alpha=2.0)  # one-term Ogden with alpha = 2 is neo-Hookean
-
-
-def sneddon_sphere_force(layer, R: float, d: float) -> float:
-    """Sneddon's exact linear-elastic rigid sphere: d = a/2 ln((R+a)/(R-a)), F = E*/2 ((a^2+R^2) ln(..) - 2aR)."""
-    lo, hi = 0.0, R * (1 - 1e-12)
-    for _ in range(200):
-        a = 0.5 * (lo + hi)
-        lo, hi = (a, hi) if 0.5 * a * math.log((R + a) / (R - a)) < d else (lo, a)
-    L = math.log((R + a) / (R - a))
-    return 0.5 * plane_strain_modulus(layer) * ((a * a + R * R) * L - 2 * a * R)
 
 
 def _quiet(scene):
