@@ -61,28 +61,19 @@ class BilinearBK:
         d0 = (d0n**2 + (d0t**2 - d0n**2) * Be) ** 0.5
         return d0, (d0n * dfn + (d0t * dft - d0n * dfn) * Be) / d0
 
-    def _state(self, dn, dt2, kappa, ops):
+    def effective_opening(self, dn, dt2, ops=NUMPY, eps2: float = 0.0):
+        """lam = sqrt(<dn>^2 + |dt|^2 + eps2) (mm): the history variable's argument (``eps2`` keeps its
+        derivative finite at zero opening inside forms)."""
         pos = ops.max(dn, 0.0)
-        lam2 = pos * pos + dt2
-        lam = ops.sqrt(lam2 + 1e-30)
-        B = dt2 / (lam2 + 1e-30)
-        d0, df = self.onset_final(B)
-        m = ops.max(kappa, lam)
-        D = ops.max(0.0, ops.min(1.0, df * (m - d0) / (m * (df - d0))))
-        return pos, lam, D
+        return ops.sqrt(pos * pos + dt2 + eps2)
 
     def traction(self, dn, dt, kappa, ops=UFL):
         """(tn, tt) in MPa for normal opening dn, tangential opening dt (scalar, or a UFL vector) and history kappa."""
         dt2 = ufl.inner(dt, dt) if ops is UFL else dt * dt
-        pos, _, D = self._state(dn, dt2, kappa, ops)
-        neg = dn - pos
-        return (1.0 - D) * self.K * pos + self.K * neg, (1.0 - D) * self.K * dt
-
-    def effective_opening(self, dn, dt2, ops=NUMPY):
-        """lam = sqrt(<dn>^2 + |dt|^2) (mm): the history variable's argument."""
         pos = ops.max(dn, 0.0)
-        return ops.sqrt(pos * pos + dt2)
-
-    def damage(self, dn, dt2, kappa, ops=NUMPY):
-        return self._state(dn, dt2, kappa, ops)[2]
+        lam = self.effective_opening(dn, dt2, ops, eps2=1e-30)
+        d0, df = self.onset_final(dt2 / (lam * lam))  # mode mix B
+        m = ops.max(kappa, lam)
+        D = ops.max(0.0, ops.min(1.0, df * (m - d0) / (m * (df - d0))))
+        return (1.0 - D) * self.K * pos + self.K * (dn - pos), (1.0 - D) * self.K * dt
 

@@ -104,7 +104,8 @@ class NonlinearSolver:
         with b.localForm() as bl:
             bl.set(0.0)
         dolfinx.fem.petsc.assemble_vector(b, self.F)
-        # No lifting: the iterate satisfies the (fixed) Dirichlet values, so A (x - g) vanishes on their columns.
+        # No lifting: solve() puts the Dirichlet values into the initial guess and the Newton updates are zero
+        # there, so every iterate satisfies them and A (x - g) vanishes on their columns.
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         dolfinx.fem.petsc.set_bc(b, self.bcs, x, -1.0)
         bad = not np.all(np.isfinite(b.array_r))
