@@ -14,14 +14,18 @@ so the work of separation in a fixed mode mix is Gc(B) = Gn + (Gt - Gn) B^eta, a
 the origin (no healing). Tc and Gc are the physics; K is the numerical stiffness of this intrinsic law. Units: MPa,
 N/mm (1 N/mm = 1000 J/m^2), mm.
 
-Not yet wired into a run: the puncture work puts this law on the tagged crack facets.
+On a symmetry plane of the model (plane strain, 3D half and quarter) the crack is pure mode I by symmetry:
+:class:`SymmetryCrack` applies the law on the one face the model holds, with opening 2 u.m.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import dolfinx
+import numpy as np
 import ufl
+from mpi4py import MPI
 
 from .needle import NUMPY, UFL
 
@@ -77,3 +81,110 @@ class BilinearBK:
         D = ops.max(0.0, ops.min(1.0, df * (m - d0) / (m * (df - d0))))
         return (1.0 - D) * self.K * pos + self.K * (dn - pos), (1.0 - D) * self.K * dt
 
+
+    def mode_one(self, dn, kappa, ops=UFL):
+        """Normal traction (MPa) of a pure mode I opening dn (mm) with history kappa (no tangential opening)."""
+        d0, df = self.Tn / self.K, 2.0 * self.Gn / self.Tn
+        pos = ops.max(dn, 0.0)
+        m = ops.max(ops.max(kappa, pos), 1e-300)
+        D = ops.max(0.0, ops.min(1.0, df * (m - d0) / (m * (df - d0))))
+        return (1.0 - D) * self.K * pos + self.K * (dn - pos)
+
+    def mode_one_damage(self, kappa: np.ndarray) -> np.ndarray:
+        d0, df = self.Tn / self.K, 2.0 * self.Gn / self.Tn
+        m = np.maximum(kappa, 1e-300)
+        return np.clip(df * (m - d0) / (m * (df - d0)), 0.0, 1.0)
+
+    def mode_one_energies(self, kappa, dn, ops=UFL):
+        """(dissipated, stored) energy per unit crack area (N/mm) at history kappa and current opening dn:
+        dissipated = work of the monotonic curve up to kappa minus what the secant unloading gives back."""
+        d0, df, Tc = self.Tn / self.K, 2.0 * self.Gn / self.Tn, self.Tn
+        k = ops.min(ops.max(kappa, d0), df)
+        t_k = Tc * (df - k) / (df - d0)  # traction on the softening branch at k
+        work = 0.5 * Tc * d0 + 0.5 * (Tc + t_k) * (k - d0)
+        dissipated = work - 0.5 * t_k * k
+        pos = ops.max(dn, 0.0)
+        m = ops.max(ops.max(kappa, pos), 1e-300)
+        D = ops.max(0.0, ops.min(1.0, df * (m - d0) / (m * (df - d0))))
+        neg = dn - pos
+        return dissipated, 0.5 * (1.0 - D) * self.K * pos * pos + 0.5 * self.K * neg * neg
+
+
+def nodal_rule(facet: str, degree: int) -> dict:
+    """Quadrature metadata with points at the Lagrange nodes of a facet (weights: the row sums / HRZ lumping of
+    the facet mass matrix). Nodal integration of a stiff cohesive law avoids the traction oscillations of Gauss
+    rules (Schellekens & de Borst 1993) and puts the history variable exactly at the nodes."""
+    if facet == "interval":
+        pts = {1: [[0.0], [1.0]], 2: [[0.0], [1.0], [0.5]]}[degree]
+        wts = {1: [0.5, 0.5], 2: [1 / 6, 1 / 6, 2 / 3]}[degree]
+    elif facet == "triangle":
+        v = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]
+        if degree == 1:
+            pts, wts = v, [1 / 6] * 3
+        else:  # HRZ: diagonal of the P2 mass matrix (6 and 32 parts of 180) scaled to the area 1/2
+            pts = v + [[0.5, 0.5], [0.0, 0.5], [0.5, 0.0]]
+            wts = [0.5 * 6 / 114] * 3 + [0.5 * 32 / 114] * 3
+    else:
+        raise ValueError(f"nodal rule: facet {facet!r} not supported")
+    return {"quadrature_rule": "custom", "quadrature_points": np.asarray(pts, dtype=float),
+            "quadrature_weights": np.asarray(wts, dtype=float), "quadrature_degree": degree}
+
+
+class SymmetryCrack:
+    """A mode I crack on the symmetry plane X[axis] = 0, facets tagged ``tag``. The model holds one face; its
+    mirror image moves opposite, so the opening is dn = 2 u[axis] and the face carries the full traction t(dn):
+    the work per unit face area is Gc/2 (the whole crack, both faces, dissipates Gc per unit crack area).
+
+    History: kappa, the largest past opening, at the facet nodes (a scalar Lagrange function of the
+    displacement's degree), where the nodal rule evaluates the traction."""
+
+    def __init__(self, law: BilinearBK, V, facet_tags, tag: int, axis: int, weight=1.0, name: str = "crack"):
+        msh = V.mesh
+        self.law, self.axis, self.weight, self.tag, self.name = law, axis, weight, tag, name
+        deg = V.ufl_element().basix_element.degree
+        self.Q = dolfinx.fem.functionspace(msh, ("Lagrange", deg))
+        self.kappa = dolfinx.fem.Function(self.Q, name="crack_opening_history_mm")
+        fdim = msh.topology.dim - 1
+        self.nodes = dolfinx.fem.locate_dofs_topological(self.Q, fdim, facet_tags.find(tag))
+        self.z = self.Q.tabulate_dof_coordinates()[self.nodes, msh.geometry.dim - 1]
+        nown = self.Q.dofmap.index_map.size_local
+        self.owned = self.nodes < nown
+        facet_cell = {1: "interval", 2: "triangle"}[fdim]
+        self.ds = ufl.Measure("ds", domain=msh, subdomain_data=facet_tags, subdomain_id=tag,
+                              metadata=nodal_rule(facet_cell, deg))
+        self.gdim = msh.geometry.dim
+
+    def opening(self, w):
+        return 2.0 * w[self.axis]
+
+    def virtual_work(self, w, v):
+        """Cohesive term of the residual for displacement expression w and test function v (N mm per unit v)."""
+        return self.law.mode_one(self.opening(w), self.kappa) * v[self.axis] * self.weight * self.ds
+
+    def energy_forms(self, w):
+        """(dissipated, stored) cohesive energy of the modelled part (mJ) as forms: half of the crack's."""
+        diss, stored = self.law.mode_one_energies(self.kappa, self.opening(w))
+        return 0.5 * diss * self.weight * self.ds, 0.5 * stored * self.weight * self.ds
+
+    def nodal_opening(self, u: dolfinx.fem.Function) -> np.ndarray:
+        return 2.0 * u.x.array.reshape(-1, self.gdim)[self.nodes, self.axis]
+
+    def update(self, u: dolfinx.fem.Function) -> None:
+        """Irreversibility: kappa = max(kappa, <dn>) at the crack nodes, for the converged displacement u."""
+        k = self.kappa.x.array
+        k[self.nodes] = np.maximum(k[self.nodes], np.maximum(self.nodal_opening(u), 0.0))
+
+    def damage(self) -> np.ndarray:
+        """Damage D in [0, 1] at the crack nodes."""
+        return self.law.mode_one_damage(self.kappa.x.array[self.nodes])
+
+    def depths(self, comm: MPI.Comm) -> tuple[float, float, float]:
+        """Depths below the undeformed surface (mm): (open from the surface down to, the deepest fully failed
+        node, the deepest damaged node). 'Open from the surface' is the shallowest node not fully failed."""
+        D = self.damage()[self.owned]
+        z = self.z[self.owned]
+        intact = float(-z[D < 1.0].max()) if np.any(D < 1.0) else np.inf
+        failed = float(-z[D >= 1.0].min()) if np.any(D >= 1.0) else 0.0
+        damaged = float(-z[D > 0.0].min()) if np.any(D > 0.0) else 0.0
+        return (comm.allreduce(intact, op=MPI.MIN), comm.allreduce(failed, op=MPI.MAX),
+                comm.allreduce(damaged, op=MPI.MAX))

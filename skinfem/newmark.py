@@ -30,15 +30,16 @@ def parameters(scheme: str, rho_inf: float = 1.0) -> dict[str, float]:
 
 class GeneralizedAlpha(Stepper):
     """``energy(w)`` potential energy form of a displacement expression, ``mass(a, v)`` the mass form,
-    ``set_time(t)`` moves the loading to time t. ``self.u_alpha`` is the displacement at the alpha-level."""
+    ``set_time(t)`` moves the loading to time t. ``self.u_alpha`` is the displacement at the alpha-level.
+    ``work(w, v)`` and ``history(u)`` as for :class:`skinfem.quasistatic.QuasiStatic` (both at the alpha-level)."""
 
     def __init__(self, u: dolfinx.fem.Function, energy, mass, bcs, set_time, scheme: str = "newmark",
-                 rho_inf: float = 1.0, solver_options: dict | None = None, **kw):
+                 rho_inf: float = 1.0, solver_options: dict | None = None, work=None, history=None, **kw):
         V = u.function_space
         p = parameters(scheme, rho_inf)
         self.am, self.af, self.beta, self.gamma = p["am"], p["af"], p["beta"], p["gamma"]
-        self.u, self.set_time = u, set_time
-        self._energy, self._mass = energy, mass
+        self.u, self.set_time, self.history = u, set_time, history
+        self._energy, self._mass, self._work = energy, mass, work
         self.u_n = dolfinx.fem.Function(V, name="u_n")
         self.v_n = dolfinx.fem.Function(V, name="velocity")
         self.a_n = dolfinx.fem.Function(V, name="acceleration")
@@ -50,6 +51,8 @@ class GeneralizedAlpha(Stepper):
         a_alpha = (1.0 - self.am) * a_new + self.am * self.a_n
         v, du = ufl.TestFunction(V), ufl.TrialFunction(V)
         F = mass(a_alpha, v) + (1.0 / (1.0 - self.af)) * ufl.derivative(energy(self.u_alpha), u, v)
+        if work is not None and (extra := work(self.u_alpha, v)) is not None:
+            F = F + extra
         self.solver = NonlinearSolver(F, ufl.derivative(F, u, du), u, bcs, solver_options, **kw)
         self.kinetic_form = dolfinx.fem.form(0.5 * mass(self.v_n, self.v_n))
         self.u_alpha_out = dolfinx.fem.Function(V, name="displacement_alpha")
@@ -64,7 +67,10 @@ class GeneralizedAlpha(Stepper):
         v, da = ufl.TestFunction(V), ufl.TrialFunction(V)
         M = dolfinx.fem.petsc.assemble_matrix(dolfinx.fem.form(self._mass(da, v)), bcs=self.solver.bcs)
         M.assemble()
-        b = dolfinx.fem.petsc.assemble_vector(dolfinx.fem.form(-ufl.derivative(self._energy(self.u_n), self.u_n, v)))
+        f = ufl.derivative(self._energy(self.u_n), self.u_n, v)
+        if self._work is not None and (extra := self._work(self.u_n, v)) is not None:
+            f = f + extra
+        b = dolfinx.fem.petsc.assemble_vector(dolfinx.fem.form(-f))
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         dolfinx.fem.petsc.set_bc(b, self.solver.bcs, alpha=0.0)
         ksp = PETSc.KSP().create(V.mesh.comm)
@@ -104,3 +110,5 @@ class GeneralizedAlpha(Stepper):
         un[:] = u
         vn[:] = v_new
         an[:] = a_new
+        if self.history is not None:
+            self.history(self.u_alpha_out)

@@ -37,7 +37,8 @@ class History:
 
 
 class Fields:
-    """XDMF time series of P1/DG0 fields on the mesh: displacement, von Mises stress, layer tag, contact pressure."""
+    """XDMF time series of P1/DG0 fields on the mesh: displacement, von Mises stress, layer tag, contact pressure,
+    and (with cracks) the damage of the crack faces."""
 
     def __init__(self, path: Path, problem):
         msh = problem.model.mesh
@@ -56,6 +57,10 @@ class Fields:
         self.layer.x.scatter_forward()
         self.pressure_expr = dolfinx.fem.Expression(problem.contact.pressure(problem.kin.position(problem.u)),
                                                     self.pressure.function_space.element.interpolation_points())
+        self.cracks = problem.cracks
+        self.damage = dolfinx.fem.Function(self.pressure.function_space, name="crack_damage")
+        self._crack_d = [dolfinx.fem.Function(c.Q) for c in self.cracks]
+        self._crack_p1 = dolfinx.fem.Function(self.pressure.function_space)
 
     def write(self, t: float, u, vm_cells: np.ndarray) -> None:
         """Write the fields at time t (s); ``u`` is the problem's displacement."""
@@ -63,7 +68,13 @@ class Fields:
         self.vm.x.array[: vm_cells.size] = vm_cells
         self.vm.x.scatter_forward()
         self.pressure.interpolate(self.pressure_expr)
-        for f in (self.u1, self.vm, self.layer, self.pressure):
+        self.damage.x.array[:] = 0.0
+        for c, d in zip(self.cracks, self._crack_d):  # damage on the crack faces, 0 elsewhere
+            d.x.array[:] = 0.0
+            d.x.array[c.nodes] = c.damage()
+            self._crack_p1.interpolate(d)
+            np.maximum(self.damage.x.array, self._crack_p1.x.array, out=self.damage.x.array)
+        for f in (self.u1, self.vm, self.layer, self.pressure) + ((self.damage,) if self.cracks else ()):
             self.xdmf.write_function(f, t)
 
     def close(self) -> None:

@@ -14,6 +14,7 @@ import ufl
 from mpi4py import MPI
 
 from . import ogden
+from .cohesive import SymmetryCrack
 from .contact import PenaltyContact
 from .kinematics import Kinematics
 from .mesh import FACETS, Model, layer_tag
@@ -39,9 +40,26 @@ class Problem:
         self.q_vol = max(2 * deg - 2, 1) if reduced else self.q_dev
         self.dx = ufl.Measure("dx", domain=msh, subdomain_data=model.cell_tags)
         self.ds = ufl.Measure("ds", domain=msh, subdomain_data=model.facet_tags)
-        self.ds_top = self.ds(FACETS["top"], metadata={"quadrature_degree": 2 * deg + 2})
         self.layers = scene.skin.layers
+        self.cracks = self._cracks()
+        # Contact acts on the top surface and on the crack faces as they open; on the crack faces with the
+        # cohesive law's nodal rule (dolfinx 0.9 drops one of two integrals over the same facets that use
+        # different rules, one of them custom: measured, so each facet set keeps one rule).
+        self.ds_top = self.ds(FACETS["top"], metadata={"quadrature_degree": 2 * deg + 2})
+        self.ds_contact = sum((c.ds for c in self.cracks), self.ds_top)
         self.bcs = self._boundary_conditions()
+
+    def _cracks(self) -> list[SymmetryCrack]:
+        if not self.scene.cohesive.enabled:
+            return []
+        planes = {"plane-strain": ["crack_x"], "half": ["crack_y"],
+                  "quarter": ["crack_x", "crack_y"][: self.scene.cohesive.planes]}[self.scene.skin.model]
+        law = self.scene.cohesive_law()
+        cracks = []
+        for name in planes:
+            cracks.append(SymmetryCrack(law, self.V, self.model.facet_tags, FACETS[name],
+                                        axis=0 if name == "crack_x" else 1, weight=self.w, name=name))
+        return cracks
 
     # -- energy ---------------------------------------------------------------------------------------------------
     def layer_dx(self, i: int, degree: int):
@@ -57,10 +75,21 @@ class Problem:
         return total
 
     def contact_energy(self, w):
-        return self.contact.energy_density(self.kin.position(w)) * self.w * self.ds_top
+        return self.contact.energy_density(self.kin.position(w)) * self.w * self.ds_contact
 
     def energy(self, w):
+        """Total potential energy (mJ) of the reversible terms: strain energy and contact penalty."""
         return self.elastic_energy(w) + self.contact_energy(w)
+
+    def cohesive_work(self, w, v):
+        """Virtual work of the crack tractions (None without cracks): the non-conservative part of the residual."""
+        terms = [c.virtual_work(w, v) for c in self.cracks]
+        return sum(terms[1:], terms[0]) if terms else None
+
+    def update_history(self, w: dolfinx.fem.Function) -> None:
+        """Accept a converged step: irreversible crack-opening history from the displacement w."""
+        for c in self.cracks:
+            c.update(w)
 
     def mass(self, a, v):
         """Consistent mass form: integral of rho a.v (t/mm^3 x mm/s^2 x mm = N mm... per unit v)."""
@@ -77,8 +106,9 @@ class Problem:
         zero = np.zeros(self.gdim, dtype=dolfinx.default_scalar_type)
         fixed = np.concatenate([ft.find(FACETS["bottom"]), ft.find(FACETS["lateral"])]).astype(np.int32)
         bcs = [dolfinx.fem.dirichletbc(zero, dolfinx.fem.locate_dofs_topological(V, fdim, fixed), V)]
+        cracked = {c.name for c in self.cracks}
         for comp, names in ((0, ("sym_x", "crack_x")), (1, ("sym_y", "crack_y"))):
-            present = [n for n in names if n in self.model.symmetry]
+            present = [n for n in names if n in self.model.symmetry and n not in cracked]
             if not present:
                 continue
             facets = np.concatenate([ft.find(FACETS[n]) for n in present]).astype(np.int32)
@@ -91,11 +121,11 @@ class Problem:
     # -- reported quantities --------------------------------------------------------------------------------------
     def force_form(self, w):
         """Axial force on the needle (N, + = resisting insertion), as a scalar form of displacement expression w."""
-        return self.contact.needle_force_density(self.kin.position(w), self.axis) * self.w * self.ds_top
+        return self.contact.needle_force_density(self.kin.position(w), self.axis) * self.w * self.ds_contact
 
     def contact_area_form(self, w):
         g = self.contact.gap(self.kin.position(w))
-        return ufl.conditional(ufl.lt(g, 0.0), 1.0, 0.0) * self.w * self.ds_top
+        return ufl.conditional(ufl.lt(g, 0.0), 1.0, 0.0) * self.w * self.ds_contact
 
     def max_penetration(self, u) -> float:
         """Largest penetration (mm) of the top-surface nodes into the needle (0 if none)."""

@@ -14,15 +14,18 @@ from .stepping import Stepper
 
 class QuasiStatic(Stepper):
     """``energy(w)``: total potential energy form of the displacement expression w; ``set_time(t)`` moves the
-    loading (needle) to time t."""
+    loading (needle) to time t. Optional: ``work(w, v)``, a non-conservative virtual work added to the residual
+    (crack tractions), and ``history(u)``, called with each accepted state (irreversible internal variables)."""
 
     def __init__(self, u: dolfinx.fem.Function, energy, bcs, set_time, solver_options: dict | None = None,
-                 load=None, **kw):
+                 load=None, work=None, history=None, **kw):
         V = u.function_space
-        self.u, self.set_time = u, set_time
+        self.u, self.set_time, self.history = u, set_time, history
         self.load = load or (lambda t: t)
         v, du = ufl.TestFunction(V), ufl.TrialFunction(V)
         F = ufl.derivative(energy(u), u, v)
+        if work is not None and (extra := work(u, v)) is not None:
+            F = F + extra
         self.solver = NonlinearSolver(F, ufl.derivative(F, u, du), u, bcs, solver_options, **kw)
         self.u_prev = u.x.array.copy()  # previous converged state (for the predictor)
         self._saved = u.x.array.copy()
@@ -46,3 +49,5 @@ class QuasiStatic(Stepper):
     def accept(self, t, dt):
         self.u_prev[:] = self._saved
         self.step_prev = self.load(t) - self.load(t - dt)
+        if self.history is not None:
+            self.history(self.u)

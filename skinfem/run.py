@@ -51,7 +51,13 @@ class Monitor:
         self.force = dolfinx.fem.form(problem.force_form(w))
         self.area = dolfinx.fem.form(problem.contact_area_form(w))
         v = ufl.TestFunction(problem.V)
-        self.f_int = dolfinx.fem.form(ufl.derivative(problem.elastic_energy(problem.u), problem.u, v))
+        f_int = ufl.derivative(problem.elastic_energy(problem.u), problem.u, v)
+        if problem.cracks:
+            f_int = f_int + problem.cohesive_work(problem.u, v)
+        self.f_int = dolfinx.fem.form(f_int)
+        self.elastic = dolfinx.fem.form(problem.elastic_energy(w))
+        self.penalty = dolfinx.fem.form(problem.contact_energy(w))
+        self.cohesive = [tuple(dolfinx.fem.form(f) for f in c.energy_forms(w)) for c in problem.cracks]
         self.f_vec = dolfinx.fem.petsc.create_vector(self.f_int)
         Vz = problem.V.sub(problem.axis)
         fdim = msh.topology.dim - 1
@@ -81,6 +87,27 @@ class Monitor:
             if cells.size:
                 jmin = min(jmin, float(self.J_expr.eval(msh, cells).min()))
         return vmax, vm_cells, comm.allreduce(jmin, op=MPI.MIN)
+
+    def energies(self) -> dict[str, float]:
+        """Energies of the modelled part (mJ): strain, contact penalty, cohesive (stored, dissipated)."""
+        e = dict(elastic_energy_mJ=assemble_scalar(self.elastic), contact_energy_mJ=assemble_scalar(self.penalty),
+                 cohesive_stored_mJ=0.0, cohesive_dissipation_mJ=0.0)
+        for diss, stored in self.cohesive:
+            e["cohesive_dissipation_mJ"] += assemble_scalar(diss)
+            e["cohesive_stored_mJ"] += assemble_scalar(stored)
+        return e
+
+    def crack(self) -> dict[str, float]:
+        """Crack extent (mm below the undeformed surface): open from the surface down to, deepest failed and
+        deepest damaged node, over every crack plane (0 without cracks)."""
+        comm = self.p.model.mesh.comm
+        out = dict(crack_open_to_mm=0.0, crack_failed_depth_mm=0.0, crack_damaged_depth_mm=0.0)
+        for c in self.p.cracks:
+            d = c.depths(comm)
+            out["crack_open_to_mm"] = max(out["crack_open_to_mm"], d[0])
+            out["crack_failed_depth_mm"] = max(out["crack_failed_depth_mm"], d[1])
+            out["crack_damaged_depth_mm"] = max(out["crack_damaged_depth_mm"], d[2])
+        return out
 
     def support_reaction(self) -> float:
         """Axial force of the fixed supports on the skin (N); balances the needle force at equilibrium."""
@@ -118,24 +145,31 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     sv = scene.solver
     kw = dict(solver_options=dict(sv.petsc_options), rtol=sv.rtol, atol=sv.atol, max_it=sv.max_iterations)
     if sv.analysis == "quasi-static":
+        kw.update(work=problem.cohesive_work, history=problem.update_history)
         stepper = QuasiStatic(problem.u, problem.energy, problem.bcs, problem.set_time,
                               load=scene.motion.travel, **kw)
         w = problem.u
     else:
+        kw.update(work=problem.cohesive_work, history=problem.update_history)
         stepper = GeneralizedAlpha(problem.u, problem.energy, problem.mass, problem.bcs, problem.set_time,
                                    scheme=sv.scheme, rho_inf=sv.rho_infinity, **kw)
         w = stepper.u_alpha_out
     monitor = Monitor(problem, w)
     names = problem.model.layer_names
     columns = (["time_s", "needle_travel_mm", "needle_depth_mm", "reaction_force_N", "support_reaction_N",
-                "contact_area_mm2", "max_penetration_mm"] + [f"max_von_mises_MPa_{n}" for n in names]
-               + ["min_det_F", "newton_iterations", "krylov_iterations", "cutbacks", "dt_s", "wall_s"])
+                "contact_area_mm2", "max_penetration_mm", "tip_layer"] + [f"max_von_mises_MPa_{n}" for n in names]
+               + ["min_det_F", "crack_open_to_mm", "crack_failed_depth_mm", "crack_damaged_depth_mm",
+                  "external_work_mJ", "elastic_energy_mJ", "contact_energy_mJ", "cohesive_stored_mJ",
+                  "cohesive_dissipation_mJ", "kinetic_energy_mJ", "energy_residual_mJ",
+                  "newton_iterations", "krylov_iterations", "cutbacks", "dt_s", "wall_s"])
     history = History(out / "history.csv", columns, comm) if out is not None else _Memory(columns)
     fields = Fields(out / "fields.xdmf", problem) if (out is not None and scene.output.xdmf) else None
     say(f"skinfem: {scene.skin.model} model, {dofs} DOFs, P{scene.mesh.degree}, {sv.analysis}, "
         f"penalty {scene.penalty():.3g} N/mm^3, to t = {scene.motion.end_time:.4g} s")
     totals = dict(newton=0, krylov=0, cutbacks=0)
     last_vm = [None]
+    ext = dict(W=0.0, travel=0.0, force=0.0)  # external work by trapezoids of force x travel
+    tops = np.cumsum([layer.thickness_mm for layer in scene.skin.layers])
 
     def on_step(info):
         t_eval = info.time if sv.analysis == "quasi-static" else info.time - stepper.af * info.dt
@@ -148,8 +182,17 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
                    support_reaction_N=k * monitor.support_reaction(),
                    contact_area_mm2=k * assemble_scalar(monitor.area),
                    max_penetration_mm=problem.max_penetration(w))
+        depth = row["needle_depth_mm"]
+        row["tip_layer"] = "above" if depth <= 0 else names[min(int(np.searchsorted(tops, depth)), len(names) - 1)]
         row.update({f"max_von_mises_MPa_{n}": v for n, v in zip(names, vmax)})
-        row.update(min_det_F=jmin, newton_iterations=info.newton, krylov_iterations=info.krylov,
+        row.update(min_det_F=jmin, **monitor.crack())
+        ext["W"] += 0.5 * (ext["force"] + row["reaction_force_N"]) * (travel - ext["travel"])
+        ext["travel"], ext["force"] = travel, row["reaction_force_N"]
+        energies = {key: k * val for key, val in monitor.energies().items()}
+        kinetic = k * assemble_scalar(stepper.kinetic_form) if sv.analysis == "dynamic" else 0.0
+        row.update(external_work_mJ=ext["W"], **energies, kinetic_energy_mJ=kinetic,
+                   energy_residual_mJ=ext["W"] - sum(energies.values()) - kinetic)
+        row.update(newton_iterations=info.newton, krylov_iterations=info.krylov,
                    cutbacks=info.cutbacks, dt_s=info.dt, wall_s=time.perf_counter() - t_start)
         history.append(row)
         for k in totals:
@@ -157,8 +200,9 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
         last_vm[0] = vm_cells
         if fields is not None and info.output:
             fields.write(info.time, problem.u, vm_cells)
+        crack = f"  crack open to {row['crack_open_to_mm'] * 1e3:6.1f} um" if problem.cracks else ""
         say(f"  step {info.step:4d}  t = {info.time:.5g} s  depth = {row['needle_depth_mm'] * 1e3:7.2f} um  "
-            f"F = {row['reaction_force_N'] * 1e3:9.4f} mN  Newton {info.newton}  cutbacks {info.cutbacks}")
+            f"F = {row['reaction_force_N'] * 1e3:9.4f} mN{crack}  Newton {info.newton}  cutbacks {info.cutbacks}")
 
     failure = None
     try:

@@ -121,10 +121,27 @@ class Skin(_Strict):
 
 
 class Cohesive(_Strict):
-    """The cohesive region on the needle axis (tagged in the mesh; fracture terms come with the puncture work)."""
+    """The cohesive region on the needle axis (a cylinder of ``radius_mm`` x ``depth_mm``, tagged in the mesh) and
+    the fracture law on its crack faces: bilinear traction-separation, Benzeggagh-Kenane mixed mode, with the
+    reference paper's Table 2 as defaults (G in J/m^2 = 1e-3 N/mm).
+
+    ``enabled``: the crack faces are the model's symmetry plane(s) inside the cylinder (plane strain: the line
+    x = 0; half: y = 0; quarter: x = 0, or x = 0 and y = 0 with ``planes = 2``, a cross-shaped crack); the
+    axisymmetric model has no crack plane. Initial stiffness K = stiffness_factor x E_top / h_path unless
+    ``stiffness_N_per_mm3`` is given (a numerical parameter of the intrinsic law: large enough that the intact
+    interface adds no visible compliance)."""
 
     radius_mm: float = Field(default=0.025, gt=0.0)
     depth_mm: float = Field(default=0.8, gt=0.0)
+    enabled: bool = False
+    planes: Literal[1, 2] = 1
+    normal_strength_MPa: float = Field(default=0.7333, gt=0.0)
+    normal_toughness_J_per_m2: float = Field(default=37.405, gt=0.0)
+    shear_strength_MPa: float = Field(default=0.440, gt=0.0)
+    shear_toughness_J_per_m2: float = Field(default=33.664, gt=0.0)
+    bk_exponent: float = Field(default=1.0, gt=0.0, le=10.0)
+    stiffness_factor: float = Field(default=50.0, gt=0.0, le=1e6)
+    stiffness_N_per_mm3: float | None = Field(default=None, gt=0.0)
 
 
 class Needle(_Strict):
@@ -282,9 +299,29 @@ class Scene(_Strict):
             raise ValueError(f"cohesive.radius_mm = {self.cohesive.radius_mm} must be < skin.radius_mm")
         if self.cohesive.depth_mm > depth + 1e-12:
             raise ValueError(f"cohesive.depth_mm = {self.cohesive.depth_mm} must be <= skin depth {depth:.4g} mm")
+        if self.cohesive.enabled:
+            if skin.model == "axisymmetric":
+                raise ValueError("cohesive.enabled = true needs a crack plane: skin.model = 'axisymmetric' has none "
+                                 "(use 'plane-strain', 'half' or 'quarter')")
+            if self.cohesive.planes == 2 and skin.model != "quarter":
+                raise ValueError(f"cohesive.planes = 2 (cross-shaped crack) needs skin.model = 'quarter', "
+                                 f"not {skin.model!r}")
+            try:
+                self.cohesive_law()
+            except ValueError as err:
+                raise ValueError(f"cohesive: {err} (cohesive.stiffness_N_per_mm3 or stiffness_factor)") from None
         if self.solver.dt_max_s is not None and self.solver.dt_min_s >= self.solver.dt_max_s:
             raise ValueError(f"solver.dt_min_s = {self.solver.dt_min_s} must be < dt_max_s = {self.solver.dt_max_s}")
         return self
+
+    def cohesive_law(self):
+        """The crack faces' :class:`skinfem.cohesive.BilinearBK` law (MPa, N/mm, N/mm^3)."""
+        from .cohesive import BilinearBK
+
+        c = self.cohesive
+        K = c.stiffness_N_per_mm3 or c.stiffness_factor * self.top_layer.youngs_modulus / self.mesh.h_path
+        return BilinearBK(Tn=c.normal_strength_MPa, Gn=1e-3 * c.normal_toughness_J_per_m2, Tt=c.shear_strength_MPa,
+                          Gt=1e-3 * c.shear_toughness_J_per_m2, K=K, eta=c.bk_exponent)
 
     @property
     def top_layer(self) -> Layer:

@@ -1,7 +1,8 @@
 """Cohesive patch tests: a stiff block bonded to a rigid base by the bilinear BK law, pulled (mode I), sheared
 (mode II) or both (mode mix 0.5) under displacement control. The traction follows the bilinear curve, the work of
 separation equals Gc x area within 2 %, unloading and reloading follow the secant, and the BK onset and toughness
-at a mode mix of 0.5 match the formula. (The law is not wired into runs yet: groundwork for puncture.)"""
+at a mode mix of 0.5 match the formula. The symmetry-plane crack of the half models (opening 2 u.n on the one face
+modelled, nodal quadrature, history at the nodes) dissipates Gc/2 per unit face area."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ import ufl
 from mpi4py import MPI
 
 from skinfem import ogden
-from skinfem.cohesive import BilinearBK
+from skinfem.cohesive import BilinearBK, SymmetryCrack
 from skinfem.kinematics import Kinematics
 from skinfem.needle import NUMPY
 from skinfem.solver import NonlinearSolver
@@ -119,3 +120,48 @@ def test_bk_mixed_mode_half():
 def test_law_rejects_inconsistent_parameters():
     with pytest.raises(ValueError, match="must exceed the onset"):
         BilinearBK.paper(K=2.9)  # the paper's printed K: onset 0.25 mm beyond the final opening 0.10 mm
+
+
+@pytest.mark.parametrize("degree", [1, 2])
+def test_symmetry_crack_dissipates_half_the_toughness(degree):
+    """A block [0,1]^2 on the symmetry plane y = 0 pulled up, unloaded and pulled to full separation: the face's
+    traction follows the bilinear law of the full opening 2 u_y, unloading follows the secant, and the work done on
+    the half model (and the reported dissipation) is Gc/2 per unit face area."""
+    msh = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, 3, 2)
+    V = dolfinx.fem.functionspace(msh, ("Lagrange", degree, (2,)))
+    u = dolfinx.fem.Function(V)
+    kin = Kinematics("plane-strain", ufl.SpatialCoordinate(msh))
+    Wi, U = ogden.split_energy(kin.F(u), [1e5], [2.0], 2e6)
+    v, du = ufl.TestFunction(V), ufl.TrialFunction(V)
+    bottom = dolfinx.mesh.locate_entities_boundary(msh, 1, lambda x: np.isclose(x[1], 0.0))
+    top = dolfinx.mesh.locate_entities_boundary(msh, 1, lambda x: np.isclose(x[1], 1.0))
+    tags = dolfinx.mesh.meshtags(msh, 1, bottom, np.full(bottom.size, 7, dtype=np.int32))
+    crack = SymmetryCrack(LAW, V, tags, 7, axis=1)
+    dx = ufl.dx(metadata={"quadrature_degree": 2 * degree})
+    R = ufl.derivative((Wi + U) * dx, u, v) + crack.virtual_work(u, v)
+    g = dolfinx.fem.Constant(msh, np.zeros(2))
+    bc = dolfinx.fem.dirichletbc(g, dolfinx.fem.locate_dofs_topological(V, 1, top), V)
+    solver = NonlinearSolver(R, ufl.derivative(R, u, du), u, [bc], rtol=1e-10, atol=1e-9, max_it=40)
+    ds = ufl.Measure("ds", msh, subdomain_data=tags)
+    uy, tn = (dolfinx.fem.form(f * ds(7)) for f in (u[1], LAW.mode_one(2 * u[1], crack.kappa)))
+    diss = dolfinx.fem.form(crack.energy_forms(u)[0])
+    df = 2 * LAW.Gn / LAW.Tn
+    path = np.r_[np.linspace(0, 0.002, 21)[:-1], np.linspace(0.002, 0.3 * df, 60),  # load
+                 np.linspace(0.3 * df, 0.05 * df, 21)[1:], np.linspace(0.05 * df, 0.3 * df, 21)[1:],  # unload, reload
+                 np.linspace(0.3 * df, 1.2 * df, 200)[1:]]  # to full separation
+    rows, turn = [], 80
+    for s in path:
+        g.value[:] = (0.0, s / 2)  # the face moves by half the full opening
+        solver.solve()
+        rows.append([2 * dolfinx.fem.assemble_scalar(uy), dolfinx.fem.assemble_scalar(tn)])
+        crack.update(u)
+    dn, t = np.array(rows).T
+    assert np.allclose(crack.nodal_opening(u), dn[-1], rtol=1e-6)  # uniform: the nodes see the mean
+    loading = np.r_[0:turn, turn + 40:len(path)]
+    assert np.abs(t[loading] - bilinear(LAW, dn[loading], 0.0)).max() < 2e-3 * LAW.Tn
+    secant = t[turn - 1] / dn[turn - 1]
+    assert np.allclose(t[turn:turn + 40], secant * dn[turn:turn + 40], rtol=1e-4)  # unload/reload: no new damage
+    face_work = work(dn / 2, t)  # the face moves dn/2 against the traction t
+    assert face_work == pytest.approx(LAW.Gn / 2, rel=0.02)
+    assert dolfinx.fem.assemble_scalar(diss) == pytest.approx(LAW.Gn / 2, rel=1e-6)  # fully failed: exactly Gc/2
+    assert crack.damage().min() == 1.0
