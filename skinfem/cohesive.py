@@ -166,6 +166,11 @@ class SymmetryCrack:
         diss, stored = self.law.mode_one_energies(self.kappa, self.opening(w))
         return 0.5 * diss * self.weight * self.ds, 0.5 * stored * self.weight * self.ds
 
+    def failed_area_form(self):
+        """Area (mm^2; plane strain: x thickness) of the fully failed part of the modelled face."""
+        df = 2.0 * self.law.Gn / self.law.Tn
+        return ufl.conditional(ufl.ge(self.kappa, df), 1.0, 0.0) * self.weight * self.ds
+
     def nodal_opening(self, u: dolfinx.fem.Function) -> np.ndarray:
         return 2.0 * u.x.array.reshape(-1, self.gdim)[self.nodes, self.axis]
 
@@ -178,12 +183,14 @@ class SymmetryCrack:
         """Damage D in [0, 1] at the crack nodes."""
         return self.law.mode_one_damage(self.kappa.x.array[self.nodes])
 
-    def depths(self, comm: MPI.Comm) -> tuple[float, float, float]:
-        """Depths below the undeformed surface (mm): (open from the surface down to, the deepest fully failed
-        node, the deepest damaged node). 'Open from the surface' is the shallowest node not fully failed."""
-        D = self.damage()[self.owned]
-        z = self.z[self.owned]
-        intact = float(-z[D < 1.0].max()) if np.any(D < 1.0) else np.inf
+    def depths(self, comm: MPI.Comm, pressed: np.ndarray | None = None) -> tuple[float, float, float]:
+        """Depths below the undeformed surface (mm): (failed from the surface down to, the deepest fully failed
+        node, the deepest damaged node). 'Failed from the surface' is the shallowest node neither fully failed nor
+        ``pressed`` (a mask of the nodes in contact with the needle: the tip holds those faces shut)."""
+        D = self.damage()
+        open_or_pressed = (D >= 1.0) if pressed is None else (D >= 1.0) | pressed
+        D, z, ok = D[self.owned], self.z[self.owned], open_or_pressed[self.owned]
+        intact = float(-z[~ok].max()) if np.any(~ok) else np.inf
         failed = float(-z[D >= 1.0].min()) if np.any(D >= 1.0) else 0.0
         damaged = float(-z[D > 0.0].min()) if np.any(D > 0.0) else 0.0
         return (comm.allreduce(intact, op=MPI.MIN), comm.allreduce(failed, op=MPI.MAX),

@@ -141,6 +141,12 @@ class Problem:
         local = float(-np.min(g)) if g.size else 0.0
         return max(0.0, self.model.mesh.comm.allreduce(local, op=MPI.MAX))
 
+    def pressed(self, crack: SymmetryCrack, u, tol: float) -> np.ndarray:
+        """Mask of the crack nodes within ``tol`` (mm) of the needle surface (or inside it)."""
+        X = crack.Q.tabulate_dof_coordinates()[crack.nodes, : self.gdim]
+        x = (X + u.x.array.reshape(-1, self.gdim)[crack.nodes]).T
+        return signed_distance(self.shape, x, float(self.tip.value), self.model.kind, ops=NUMPY) < tol
+
     def stress_expression(self, w):
         """(von Mises stress (MPa), det F) per layer, as UFL expressions: list of (vm_i, J)."""
         F = self.kin.F(w)

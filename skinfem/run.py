@@ -18,6 +18,7 @@ import numpy as np
 import ufl
 from mpi4py import MPI
 
+from . import events as puncture_events
 from . import mesh as meshing
 from .newmark import GeneralizedAlpha
 from .output import Fields, History, force_depth_plot
@@ -40,6 +41,7 @@ class RunResult:
     cutbacks: int
     wall: float
     out: Path | None
+    events: list = None
 
 
 class Monitor:
@@ -58,6 +60,7 @@ class Monitor:
         self.elastic = dolfinx.fem.form(problem.elastic_energy(w))
         self.penalty = dolfinx.fem.form(problem.contact_energy(w))
         self.cohesive = [tuple(dolfinx.fem.form(f) for f in c.energy_forms(w)) for c in problem.cracks]
+        self.failed = [dolfinx.fem.form(c.failed_area_form()) for c in problem.cracks]
         self.f_vec = dolfinx.fem.petsc.create_vector(self.f_int)
         Vz = problem.V.sub(problem.axis)
         fdim = msh.topology.dim - 1
@@ -97,13 +100,17 @@ class Monitor:
             e["cohesive_stored_mJ"] += assemble_scalar(stored)
         return e
 
-    def crack(self) -> dict[str, float]:
+    def crack(self, w) -> dict[str, float]:
         """Crack extent (mm below the undeformed surface): open from the surface down to, deepest failed and
         deepest damaged node, over every crack plane (0 without cracks)."""
         comm = self.p.model.mesh.comm
-        out = dict(crack_open_to_mm=0.0, crack_failed_depth_mm=0.0, crack_damaged_depth_mm=0.0)
+        # the crack surface of the whole body: each modelled face is half of its crack plane's (the plane-strain
+        # slab and the half model hold a whole crack face: replicas 2; a quarter holds half of each: replicas 4)
+        area = 0.5 * self.p.model.replicas * sum(assemble_scalar(f) for f in self.failed)
+        out = dict(crack_area_mm2=area, crack_open_to_mm=0.0, crack_failed_depth_mm=0.0, crack_damaged_depth_mm=0.0)
+        tol = 0.1 * self.p.scene.mesh.h_path
         for c in self.p.cracks:
-            d = c.depths(comm)
+            d = c.depths(comm, self.p.pressed(c, w, tol))
             out["crack_open_to_mm"] = max(out["crack_open_to_mm"], d[0])
             out["crack_failed_depth_mm"] = max(out["crack_failed_depth_mm"], d[1])
             out["crack_damaged_depth_mm"] = max(out["crack_damaged_depth_mm"], d[2])
@@ -158,7 +165,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     names = problem.model.layer_names
     columns = (["time_s", "needle_travel_mm", "needle_depth_mm", "reaction_force_N", "support_reaction_N",
                 "contact_area_mm2", "max_penetration_mm", "tip_layer"] + [f"max_von_mises_MPa_{n}" for n in names]
-               + ["min_det_F", "crack_open_to_mm", "crack_failed_depth_mm", "crack_damaged_depth_mm",
+               + ["min_det_F", "crack_area_mm2", "crack_open_to_mm", "crack_failed_depth_mm", "crack_damaged_depth_mm",
                   "external_work_mJ", "elastic_energy_mJ", "contact_energy_mJ", "cohesive_stored_mJ",
                   "cohesive_dissipation_mJ", "kinetic_energy_mJ", "energy_residual_mJ",
                   "newton_iterations", "krylov_iterations", "cutbacks", "dt_s", "wall_s"])
@@ -185,7 +192,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
         depth = row["needle_depth_mm"]
         row["tip_layer"] = "above" if depth <= 0 else names[min(int(np.searchsorted(tops, depth)), len(names) - 1)]
         row.update({f"max_von_mises_MPa_{n}": v for n, v in zip(names, vmax)})
-        row.update(min_det_F=jmin, **monitor.crack())
+        row.update(min_det_F=jmin, **monitor.crack(w))
         ext["W"] += 0.5 * (ext["force"] + row["reaction_force_N"]) * (travel - ext["travel"])
         ext["travel"], ext["force"] = travel, row["reaction_force_N"]
         energies = {key: k * val for key, val in monitor.energies().items()}
@@ -214,12 +221,17 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
         if fields is not None:
             fields.close()
     rows = history.rows
+    found = puncture_events.detect(rows, scene.skin.layers[0].thickness_mm) if problem.cracks else []
+    if out is not None and comm.rank == 0 and found:
+        puncture_events.write(found, out / "events.csv")
+    if found:
+        say("skinfem: events\n" + puncture_events.summary(found))
     if out is not None and rows and comm.rank == 0 and scene.output.plots:
         force_depth_plot(rows, out / "force_depth.png", scene.title)
     if out is not None and rows and scene.output.render and last_vm[0] is not None:
         _render(problem, last_vm[0], out / "deformed.png", scene.title, say)
     result = RunResult(rows, dofs, len(rows), totals["newton"], totals["krylov"], totals["cutbacks"],
-                       time.perf_counter() - t_start, out)
+                       time.perf_counter() - t_start, out, found)
     if failure is not None:
         where = f"; history up to t = {failure.t:.6g} s is in {out}" if out is not None else ""
         raise RunError(f"run stopped at t = {failure.t:.6g} s (depth "

@@ -1,7 +1,7 @@
 """Adaptive time stepping shared by the quasi-static and dynamic steppers.
 
-A step that fails (SNES diverges, or a non-finite state) is restored and retried with half the time step; after an
-easy step (few Newton iterations) the step grows by 1.5x. Output times are hit exactly. Below ``dt_min`` the run
+A step that fails (SNES diverges, or a non-finite state) is restored and retried with half the time step, and the
+run goes on with the step that worked; after an easy step (few Newton iterations) the step grows by 1.5x. Output times are hit exactly. Below ``dt_min`` the run
 stops with :class:`SteppingError`; everything accepted before stays written.
 """
 
@@ -89,6 +89,6 @@ class Stepper:
             t = t_new
             if stats.newton <= control.easy_iterations and cutbacks == 0:
                 dt = min(step * control.grow, control.dt_max)
-            else:
-                dt = min(max(step, dt * control.cut), control.dt_max) if cutbacks else step
+            else:  # a hard or cut-back step: go on with the step that worked
+                dt = min(step, control.dt_max)
         return infos

@@ -1,0 +1,80 @@
+"""Puncture events read off a run's history: what a microneedle designer asks of a run.
+
+- ``peak_force``: the largest needle force (N) and where it happened;
+- ``epidermis_puncture``: the first step at which the crack is fully failed from the surface through the top
+  layer (the force at that step, and the peak force before it: the insertion force);
+- ``first_force_drop``: the first step whose force is >= 10 % below the largest force so far;
+- ``dermis_entry``: the first step with the epidermis punctured and the tip below it;
+- ``deepest``: the deepest tip position reached (and its layer).
+
+Each event is (name, time_s, needle_travel_mm, needle_depth_mm, reaction_force_N, note); missing events are not
+reported (a run that did not puncture says so by omission, and ``summary`` says it in words).
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+DROP = 0.10  # relative force drop that counts as a puncture signature
+
+
+@dataclass(frozen=True)
+class Event:
+    name: str
+    time_s: float
+    needle_travel_mm: float
+    needle_depth_mm: float
+    reaction_force_N: float
+    note: str = ""
+
+
+def _event(name: str, row: dict, note: str = "") -> Event:
+    return Event(name, row["time_s"], row["needle_travel_mm"], row["needle_depth_mm"], row["reaction_force_N"], note)
+
+
+def detect(rows: list[dict], top_thickness_mm: float) -> list[Event]:
+    """Events of a history (rows as written to history.csv); ``top_thickness_mm``: the epidermis thickness."""
+    if not rows:
+        return []
+    events = []
+    peak = max(rows, key=lambda r: r["reaction_force_N"])
+    events.append(_event("peak_force", peak))
+    fmax = 0.0
+    for r in rows:
+        if fmax > 0 and r["reaction_force_N"] <= (1.0 - DROP) * fmax:
+            events.append(_event("first_force_drop", r, f"{100 * (1 - r['reaction_force_N'] / fmax):.0f} % below "
+                                                        f"the peak so far {fmax:.4g} N"))
+            break
+        fmax = max(fmax, r["reaction_force_N"])
+    through = next((i for i, r in enumerate(rows) if r.get("crack_open_to_mm", 0.0) >= top_thickness_mm - 1e-9), None)
+    if through is not None:
+        before = max(rows[: through + 1], key=lambda r: r["reaction_force_N"])
+        events.append(_event("epidermis_puncture", rows[through],
+                             f"insertion force (peak before it) {before['reaction_force_N']:.4g} N at "
+                             f"{before['needle_depth_mm'] * 1e3:.1f} um"))
+        entry = next((r for r in rows[through:] if r["needle_depth_mm"] > top_thickness_mm), None)
+        if entry is not None:
+            events.append(_event("dermis_entry", entry))
+    deepest = max(rows, key=lambda r: r["needle_depth_mm"])
+    events.append(_event("deepest", deepest, f"tip in the {deepest.get('tip_layer', '?')}"))
+    return events
+
+
+def write(events: list[Event], path: Path) -> None:
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["event", "time_s", "needle_travel_mm", "needle_depth_mm", "reaction_force_N", "note"])
+        for e in events:
+            w.writerow([e.name, f"{e.time_s:.9g}", f"{e.needle_travel_mm:.9g}", f"{e.needle_depth_mm:.9g}",
+                        f"{e.reaction_force_N:.9g}", e.note])
+
+
+def summary(events: list[Event]) -> str:
+    names = {e.name for e in events}
+    lines = [f"  {e.name:20s} t = {e.time_s:.5g} s, tip depth {e.needle_depth_mm * 1e3:.1f} um, "
+             f"force {e.reaction_force_N * 1e3:.4g} mN{'; ' + e.note if e.note else ''}" for e in events]
+    if "epidermis_puncture" not in names:
+        lines.append("  the epidermis was not punctured in this run")
+    return "\n".join(lines)
