@@ -1,4 +1,5 @@
-"""Command line: ``skinfem validate SCENE`` and ``skinfem run SCENE --out DIR [--set section.key=value ...]``."""
+"""Command line: ``skinfem validate SCENE``, ``skinfem run SCENE --out DIR [--set section.key=value ...]`` and
+``skinfem study NAME SCENE --out DIR`` (see :mod:`skinfem.studies`)."""
 
 from __future__ import annotations
 
@@ -10,12 +11,15 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="skinfem", description="Microneedle insertion into layered skin (FEniCSx).")
     sub = p.add_subparsers(dest="command", required=True)
     for name, text in (("validate", "check a scene file and print the resolved scene"),
-                       ("run", "run a scene and write history.csv, fields.xdmf and plots")):
+                       ("run", "run a scene and write history.csv, fields.xdmf and plots"),
+                       ("study", "run a study (tip-radius, tip-shape, depth-time) of a scene, paper beside ours")):
         s = sub.add_parser(name, help=text)
+        if name == "study":
+            s.add_argument("study", choices=["tip-radius", "tip-shape", "depth-time"])
         s.add_argument("scene", nargs="?", help="scene TOML file (omit for the paper's default scene)")
         s.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
                        help="override a scene field (TOML value), e.g. --set needle.tip_radius_mm=0.01")
-        if name == "run":
+        if name in ("run", "study"):
             s.add_argument("--out", required=True, help="output folder")
         else:
             s.add_argument("--quiet", action="store_true", help="print nothing when the scene is valid")
@@ -34,6 +38,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "validate":
         if not args.quiet:
             print(scene.to_toml(), end="")
+        return 0
+    if args.command == "study":
+        from pathlib import Path
+
+        from .studies import STUDIES
+
+        STUDIES[args.study](args.scene, args.overrides, Path(args.out))
         return 0
     from .run import RunError, run
 

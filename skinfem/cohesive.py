@@ -184,12 +184,14 @@ class SymmetryCrack:
         return self.law.mode_one_damage(self.kappa.x.array[self.nodes])
 
     def depths(self, comm: MPI.Comm, pressed: np.ndarray | None = None) -> tuple[float, float, float]:
-        """Depths below the undeformed surface (mm): (failed from the surface down to, the deepest fully failed
-        node, the deepest damaged node). 'Failed from the surface' is the shallowest node neither fully failed nor
-        ``pressed`` (a mask of the nodes in contact with the needle: the tip holds those faces shut)."""
+        """Depths below the undeformed surface (mm): (cracked from the surface down to, the deepest fully failed
+        node, the deepest damaged node). 'Cracked from the surface' is the shallowest node that is neither past
+        the onset of softening nor ``pressed`` (a mask of the nodes in contact with the needle, which holds those
+        faces shut). With the paper's law the traction vanishes only at an opening 2 Gc/Tc = 0.1 mm, larger than
+        the epidermis is thick, so the crack tip is taken where softening starts (the cohesive zone's front)."""
         D = self.damage()
-        open_or_pressed = (D >= 1.0) if pressed is None else (D >= 1.0) | pressed
-        D, z, ok = D[self.owned], self.z[self.owned], open_or_pressed[self.owned]
+        cracked = (D > 0.0) if pressed is None else (D > 0.0) | pressed
+        D, z, ok = D[self.owned], self.z[self.owned], cracked[self.owned]
         intact = float(-z[~ok].max()) if np.any(~ok) else np.inf
         failed = float(-z[D >= 1.0].min()) if np.any(D >= 1.0) else 0.0
         damaged = float(-z[D > 0.0].min()) if np.any(D > 0.0) else 0.0

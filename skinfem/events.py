@@ -1,8 +1,11 @@
 """Puncture events read off a run's history: what a microneedle designer asks of a run.
 
-- ``peak_force``: the largest needle force (N) and where it happened;
-- ``epidermis_puncture``: the first step at which the crack is fully failed from the surface through the top
-  layer (the force at that step, and the peak force before it: the insertion force);
+- ``peak_force``: the largest needle force (N) and where it happened (in a dynamic run this can be a transient
+  of the snap-through, reported as such);
+- ``insertion_force``: the largest force up to the epidermis puncture (the force a designer must supply);
+- ``epidermis_puncture``: the first step at which the crack runs from the surface through the top layer
+  (``crack_through_mm``: past the onset of softening, or held open by the needle), with the force at that step and
+  the peak force before it (the insertion force);
 - ``first_force_drop``: the first step whose force is >= 10 % below the largest force so far;
 - ``dermis_entry``: the first step with the epidermis punctured and the tip below it;
 - ``deepest``: the deepest tip position reached (and its layer).
@@ -48,12 +51,11 @@ def detect(rows: list[dict], top_thickness_mm: float) -> list[Event]:
                                                         f"the peak so far {fmax:.4g} N"))
             break
         fmax = max(fmax, r["reaction_force_N"])
-    through = next((i for i, r in enumerate(rows) if r.get("crack_open_to_mm", 0.0) >= top_thickness_mm - 1e-9), None)
+    through = next((i for i, r in enumerate(rows) if r.get("crack_through_mm", 0.0) >= top_thickness_mm - 1e-9), None)
     if through is not None:
         before = max(rows[: through + 1], key=lambda r: r["reaction_force_N"])
-        events.append(_event("epidermis_puncture", rows[through],
-                             f"insertion force (peak before it) {before['reaction_force_N']:.4g} N at "
-                             f"{before['needle_depth_mm'] * 1e3:.1f} um"))
+        events.append(_event("insertion_force", before))
+        events.append(_event("epidermis_puncture", rows[through]))
         entry = next((r for r in rows[through:] if r["needle_depth_mm"] > top_thickness_mm), None)
         if entry is not None:
             events.append(_event("dermis_entry", entry))

@@ -92,8 +92,10 @@ class GeneralizedAlpha(Stepper):
 
     def predict(self, t, dt):
         self.dt.value = dt
-        # constant-acceleration predictor: u = u_n + dt v_n + dt^2/2 a_n
-        self.u.x.array[:] = self.u_n.x.array + dt * self.v_n.x.array + 0.5 * dt * dt * self.a_n.x.array
+        # Newmark predictor with a_{n+1} = 0: u = u_n + dt v_n + (1/2 - beta) dt^2 a_n. (The constant-acceleration
+        # one, dt^2/2 a_n, inverted elements after a snap-through had left huge a_n: measured.)
+        self.u.x.array[:] = (self.u_n.x.array + dt * self.v_n.x.array
+                             + (0.5 - self.beta) * dt * dt * self.a_n.x.array)
         self.set_time(t + (1.0 - self.af) * dt)
 
     def solve(self, t, dt):

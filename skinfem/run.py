@@ -28,7 +28,12 @@ from .stepping import SteppingError, TimeControl
 
 
 class RunError(RuntimeError):
-    """A run that stopped before its end time; the history up to ``t`` is in the output folder."""
+    """A run that stopped before its end time; the history up to ``t`` is in the output folder and in
+    ``result`` (a :class:`RunResult`)."""
+
+    def __init__(self, message: str, result: "RunResult"):
+        super().__init__(message)
+        self.result = result
 
 
 @dataclass
@@ -101,17 +106,18 @@ class Monitor:
         return e
 
     def crack(self, w) -> dict[str, float]:
-        """Crack extent (mm below the undeformed surface): open from the surface down to, deepest failed and
-        deepest damaged node, over every crack plane (0 without cracks)."""
+        """Crack extent (mm below the undeformed surface): cracked (past the onset) from the surface down to,
+        deepest failed and deepest damaged node, over every crack plane (0 without cracks); crack area (mm^2):
+        the traction-free part."""
         comm = self.p.model.mesh.comm
         # the crack surface of the whole body: each modelled face is half of its crack plane's (the plane-strain
         # slab and the half model hold a whole crack face: replicas 2; a quarter holds half of each: replicas 4)
         area = 0.5 * self.p.model.replicas * sum(assemble_scalar(f) for f in self.failed)
-        out = dict(crack_area_mm2=area, crack_open_to_mm=0.0, crack_failed_depth_mm=0.0, crack_damaged_depth_mm=0.0)
+        out = dict(crack_area_mm2=area, crack_through_mm=0.0, crack_failed_depth_mm=0.0, crack_damaged_depth_mm=0.0)
         tol = 0.1 * self.p.scene.mesh.h_path
         for c in self.p.cracks:
             d = c.depths(comm, self.p.pressed(c, w, tol))
-            out["crack_open_to_mm"] = max(out["crack_open_to_mm"], d[0])
+            out["crack_through_mm"] = max(out["crack_through_mm"], d[0])
             out["crack_failed_depth_mm"] = max(out["crack_failed_depth_mm"], d[1])
             out["crack_damaged_depth_mm"] = max(out["crack_damaged_depth_mm"], d[2])
         return out
@@ -165,7 +171,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     names = problem.model.layer_names
     columns = (["time_s", "needle_travel_mm", "needle_depth_mm", "reaction_force_N", "support_reaction_N",
                 "contact_area_mm2", "max_penetration_mm", "tip_layer"] + [f"max_von_mises_MPa_{n}" for n in names]
-               + ["min_det_F", "crack_area_mm2", "crack_open_to_mm", "crack_failed_depth_mm", "crack_damaged_depth_mm",
+               + ["min_det_F", "crack_area_mm2", "crack_through_mm", "crack_failed_depth_mm", "crack_damaged_depth_mm",
                   "external_work_mJ", "elastic_energy_mJ", "contact_energy_mJ", "cohesive_stored_mJ",
                   "cohesive_dissipation_mJ", "kinetic_energy_mJ", "energy_residual_mJ",
                   "newton_iterations", "krylov_iterations", "cutbacks", "dt_s", "wall_s"])
@@ -207,7 +213,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
         last_vm[0] = vm_cells
         if fields is not None and info.output:
             fields.write(info.time, problem.u, vm_cells)
-        crack = f"  crack open to {row['crack_open_to_mm'] * 1e3:6.1f} um" if problem.cracks else ""
+        crack = f"  cracked to {row['crack_through_mm'] * 1e3:6.1f} um" if problem.cracks else ""
         say(f"  step {info.step:4d}  t = {info.time:.5g} s  depth = {row['needle_depth_mm'] * 1e3:7.2f} um  "
             f"F = {row['reaction_force_N'] * 1e3:9.4f} mN{crack}  Newton {info.newton}  cutbacks {info.cutbacks}")
 
@@ -236,7 +242,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
         where = f"; history up to t = {failure.t:.6g} s is in {out}" if out is not None else ""
         raise RunError(f"run stopped at t = {failure.t:.6g} s (depth "
                        f"{(scene.motion.travel(failure.t) - scene.needle.initial_gap_mm) * 1e3:.2f} um): "
-                       f"{failure}{where}") from failure
+                       f"{failure}{where}", result) from failure
     say(f"skinfem: done, {len(rows)} steps, {totals['newton']} Newton iterations, {totals['cutbacks']} cutbacks, "
         f"{result.wall:.1f} s")
     return result

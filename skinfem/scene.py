@@ -244,7 +244,7 @@ class Solver(_Strict):
     dt_initial_s: float | None = Field(default=None, gt=0.0)
     dt_min_s: float = Field(default=1e-9, gt=0.0)
     dt_max_s: float | None = Field(default=None, gt=0.0)
-    max_cutbacks: int = Field(default=12, ge=0, le=60)
+    max_cutbacks: int = Field(default=40, ge=0, le=60)  # per step; dt_min_s is the real floor
     easy_iterations: int = Field(default=5, ge=1, le=50)
     max_iterations: int = Field(default=25, ge=2, le=500)
     rtol: float = Field(default=1e-9, gt=0.0, lt=1.0)

@@ -1,4 +1,5 @@
-"""Serial and `mpirun -n 2` runs of the same scene give the same force history (1e-6 relative)."""
+"""Serial and `mpirun -n 2` runs of the same scene give the same force history (1e-6 relative), with the
+cohesive crack too (damage starts at about 50 um of travel in the plane-strain case)."""
 
 from __future__ import annotations
 
@@ -18,6 +19,8 @@ CASES = {
     "axisymmetric": ["motion.final_depth_mm=0.03"],
     "quarter": ['skin.model="quarter"', "motion.final_depth_mm=0.008", "mesh.size_path_mm=0.01",
                 "mesh.size_far_mm=0.1", "mesh.fine_radius_mm=0.03"],
+    "crack": ['skin.model="plane-strain"', "cohesive.enabled=true", "motion.final_depth_mm=0.07",
+              "mesh.size_path_mm=0.008"],
 }
 COMMON = ["output.render=false", "output.plots=false", "output.xdmf=true"]
 
@@ -37,6 +40,8 @@ def test_serial_equals_two_ranks(kind, tmp_path):
     assert len(parallel) == len(serial) > 2
     for a, b in zip(serial, parallel):
         assert float(b["time_s"]) == pytest.approx(a["time_s"], rel=1e-9)
-        for key in ("reaction_force_N", "support_reaction_N", "contact_area_mm2"):
+        for key in ("reaction_force_N", "support_reaction_N", "contact_area_mm2", "cohesive_dissipation_mJ"):
             assert float(b[key]) == pytest.approx(a[key], rel=1e-6, abs=1e-12), key
     assert (tmp_path / "mpi" / "fields.xdmf").exists()
+    if kind == "crack":
+        assert serial[-1]["cohesive_dissipation_mJ"] > 0  # the crack did start to open

@@ -1,0 +1,78 @@
+"""Puncture benchmark (not a test): the plane-strain puncture scene (demos/puncture_plane_strain.toml) through the
+epidermis, at three meshes, and the sensitivity to the cohesive law's initial stiffness K (a numerical parameter).
+
+Prints and writes benchmarks/output/puncture.md: per run DOFs, wall time, steps, Newton iterations, cutbacks, peak
+force (N per mm of blade), travel at epidermis puncture, and their errors against the finest mesh.
+
+    env/run python3 benchmarks/puncture.py [mesh|stiffness|all]
+"""
+
+from __future__ import annotations
+
+import platform
+import sys
+from datetime import date
+from pathlib import Path
+
+from skinfem.run import RunError, run
+from skinfem.scene import load_scene
+
+SCENE = Path(__file__).resolve().parent.parent / "demos" / "puncture_plane_strain.toml"
+COMMON = ["output.render=false", "output.xdmf=false", "output.plots=false", "motion.final_depth_mm=0.17"]
+
+
+def one(label: str, extra: list[str]) -> dict:
+    scene = load_scene(SCENE, COMMON + extra)
+    status = "completed"
+    try:
+        r = run(scene, None, log=lambda m: None)
+    except RunError as err:
+        r, status = err.result, str(err).split(":")[0]
+    ev = {e.name: e for e in r.events}
+    peak, punct = ev.get("insertion_force"), ev.get("epidermis_puncture")
+    row = dict(run=label, h_um=scene.mesh.h_path * 1e3, K_N_per_mm3=scene.cohesive_law().K, dofs=r.dofs,
+               wall_s=r.wall, steps=r.steps, newton=r.newton, cutbacks=r.cutbacks,
+               peak_force_N_per_mm=peak.reaction_force_N if peak else float("nan"),
+               peak_depth_um=peak.needle_depth_mm * 1e3 if peak else float("nan"),
+               puncture_depth_um=punct.needle_depth_mm * 1e3 if punct else float("nan"),
+               force_after_N_per_mm=r.rows[-1]["reaction_force_N"] if r.rows else float("nan"),
+               dissipation_mJ_per_mm=r.rows[-1]["cohesive_dissipation_mJ"] if r.rows else float("nan"),
+               status=status)
+    print(row, flush=True)
+    return row
+
+
+def table(rows: list[dict], ref: dict) -> str:
+    keys = list(rows[0]) + ["peak vs ref", "puncture vs ref"]
+    out = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+    for r in rows:
+        r = dict(r)
+        r["peak vs ref"] = f"{100 * (r['peak_force_N_per_mm'] / ref['peak_force_N_per_mm'] - 1):+.2f} %"
+        r["puncture vs ref"] = f"{100 * (r['puncture_depth_um'] / ref['puncture_depth_um'] - 1):+.2f} %"
+        out.append("| " + " | ".join(f"{v:.4g}" if isinstance(v, float) else str(v) for v in r.values()) + " |")
+    return "\n".join(out)
+
+
+def main() -> None:
+    what = sys.argv[1] if len(sys.argv) > 1 else "all"
+    text = [f"Puncture benchmark, {date.today()}, {platform.node()} ({platform.machine()}, 1 rank), plane strain, "
+            "P2, generalized-alpha (rho_inf 0.5), 0.36 mm/s; forces per mm of blade"]
+    if what in ("mesh", "all"):
+        rows = [one(f"h {h * 1e3:g} um", [f"mesh.size_path_mm={h}"]) for h in (0.008, 0.0057, 0.004)]
+        text += ["", "Mesh (reference: the finest)", "", table(rows, rows[-1])]
+    if what in ("stiffness", "all"):
+        base = load_scene(SCENE, COMMON + ["mesh.size_path_mm=0.008"]).cohesive_law().K
+        rows = [one(f"K x {f:g}", ["mesh.size_path_mm=0.008", f"cohesive.stiffness_N_per_mm3={base * f}"])
+                for f in (1.0, 0.1, 10.0)]
+        rows.append(one("paper as printed (delta0 0.091 mm: K 8.06)", [
+            "mesh.size_path_mm=0.008", f"cohesive.stiffness_N_per_mm3={0.7333 / 0.091}"]))
+        text += ["", "Initial stiffness K of the cohesive law (h = 8 um; reference: the default K)", "",
+                 table(rows, rows[0])]
+    out = Path(__file__).resolve().parent / "output"
+    out.mkdir(exist_ok=True)
+    (out / f"puncture_{what}.md").write_text("\n".join(text) + "\n")
+    print("\n".join(text))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,76 @@
+"""Puncture of the epidermis by a blade-like needle (plane strain, the paper's skin and Table 2 cohesive law on
+the crack line, generalized-alpha dynamics at 0.36 mm/s), on coarse meshes so the suite stays fast.
+
+Physics checked: the epidermis splits (the crack runs through the layer) with a force drop, the dermis does not
+crack with the paper's law (its strength is 32 x the dermis shear modulus), the energy balance closes up to the
+insertion force (work = strain + contact + cohesive energy), the cohesive dissipation is at least Gc x the
+traction-free crack area, and the insertion force and puncture travel are mesh-objective (< 5 % between two meshes)."""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import pytest
+
+from skinfem.run import run
+from skinfem.scene import load_scene
+
+SCENE = Path(__file__).resolve().parent.parent / "demos" / "puncture_plane_strain.toml"
+QUIET = ["output.xdmf=false", "output.render=false", "output.plots=false", "motion.final_depth_mm=0.165"]
+
+
+MESHES = (0.008, 0.0057)  # mesh size at the needle path (mm)
+
+
+@functools.cache
+def _run(h: float):
+    scene = load_scene(SCENE, QUIET + [f"mesh.size_path_mm={h}"])
+    return scene, run(scene, None, log=lambda m: None)
+
+
+@pytest.fixture(params=MESHES, ids=[f"h{h * 1e3:g}um" for h in MESHES])
+def punctured(request):
+    return _run(request.param)
+
+
+def _events(result):
+    return {e.name: e for e in result.events}
+
+
+def test_epidermis_splits_with_a_force_drop(punctured):
+    scene, result = punctured
+    ev = _events(result)
+    assert {"insertion_force", "first_force_drop", "epidermis_puncture", "dermis_entry"} <= set(ev)
+    peak, punct = ev["insertion_force"], ev["epidermis_puncture"]
+    t_epi = scene.skin.layers[0].thickness_mm
+    assert t_epi < peak.needle_depth_mm <= punct.needle_depth_mm  # the layer bends before it splits
+    last = result.rows[-1]
+    assert last["reaction_force_N"] < 0.5 * peak.reaction_force_N  # the split epidermis stops carrying the needle
+    assert last["crack_through_mm"] >= t_epi
+    # the paper's law does not crack the dermis: damage stays within two elements of the interface
+    assert last["crack_damaged_depth_mm"] < t_epi + 2.5 * scene.mesh.h_path
+
+
+def test_energy_balance_and_dissipation(punctured):
+    scene, result = punctured
+    rows = result.rows
+    law = scene.cohesive_law()
+    peak = next(i for i, r in enumerate(rows) if r["time_s"] >= _events(result)["insertion_force"].time_s)
+    for r in rows[1:peak + 1]:  # quasi-static part: numerical dissipation negligible, balance within 2 %
+        assert abs(r["energy_residual_mJ"]) < 0.02 * r["external_work_mJ"]
+    last = rows[-1]
+    # generalized-alpha damps the snap's kinetic energy: the residual is that numerical dissipation, never a gain
+    assert last["energy_residual_mJ"] > -0.02 * last["external_work_mJ"]
+    assert last["crack_area_mm2"] > 0
+    assert last["cohesive_dissipation_mJ"] >= law.Gn * last["crack_area_mm2"] * (1 - 1e-9)
+
+
+def test_mesh_objectivity():
+    """Insertion force and puncture travel of the two meshes within 5 %."""
+    out = [_events(_run(h)[1]) for h in MESHES]
+    for name in ("insertion_force", "epidermis_puncture"):
+        a, b = out[0][name], out[1][name]
+        assert b.needle_depth_mm == pytest.approx(a.needle_depth_mm, rel=0.05), name
+    assert out[1]["insertion_force"].reaction_force_N == pytest.approx(out[0]["insertion_force"].reaction_force_N,
+                                                                       rel=0.05)
