@@ -7,7 +7,7 @@ demo:
 	$(RUN) python3 demos/indentation.py
 
 test:
-	$(RUN) python3 -m pytest -q -n 2 --durations=8 tests
+	$(RUN) python3 -m pytest -q -n 2 --dist loadfile --durations=8 tests
 
 benchmark:
 	$(RUN) python3 benchmarks/indentation.py

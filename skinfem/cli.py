@@ -15,7 +15,9 @@ def _parser() -> argparse.ArgumentParser:
                        ("study", "run a study (tip-radius, tip-shape, depth-time) of a scene, paper beside ours")):
         s = sub.add_parser(name, help=text)
         if name == "study":
-            s.add_argument("study", choices=["tip-radius", "tip-shape", "depth-time"])
+            from .studies import STUDIES
+
+            s.add_argument("study", choices=sorted(STUDIES))
         s.add_argument("scene", nargs="?", help="scene TOML file (omit for the paper's default scene)")
         s.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
                        help="override a scene field (TOML value), e.g. --set needle.tip_radius_mm=0.01")

@@ -8,7 +8,7 @@ every file, so what was written stays readable.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import basix
@@ -46,7 +46,7 @@ class RunResult:
     cutbacks: int
     wall: float
     out: Path | None
-    events: list = None
+    events: list = field(default_factory=list)  # skinfem.events.Event, for runs with a crack
 
 
 class Monitor:

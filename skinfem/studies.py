@@ -52,6 +52,7 @@ def _run_variants(name: str, variants: list[tuple[str, list[str], dict]], scene_
         try:
             result = run(scene, out / label)
         except RunError as err:
+            print(f"skinfem study {name}: {label}: {err}", flush=True)
             error = str(err).split(":")[0]
             result = err.result
         row = _summarise(label, scene, result, error)
