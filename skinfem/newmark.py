@@ -14,7 +14,7 @@ from __future__ import annotations
 import dolfinx
 import ufl
 
-from .solver import NonlinearSolver
+from .solver import NonlinearSolver, SolverError
 from .stepping import Stepper
 
 
@@ -99,7 +99,13 @@ class GeneralizedAlpha(Stepper):
         self.set_time(t + (1.0 - self.af) * dt)
 
     def solve(self, t, dt):
-        return self.solver.solve()
+        try:
+            return self.solver.solve()
+        except SolverError as err:
+            if not err.at_start:
+                raise
+            self.u.x.array[:] = self.u_n.x.array  # the predictor left the domain (det F <= 0): start from u_n
+            return self.solver.solve()
 
     def accept(self, t, dt):
         """Newmark update of v and a at t_{n+1} (dof-wise, exact for Lagrange elements). ``u_alpha_out`` keeps the

@@ -58,6 +58,11 @@ class SolverError(RuntimeError):
         super().__init__(f"SNES diverged: {reason} after {iterations} Newton iterations (|F| = {residual:.3e})")
         self.reason, self.iterations, self.residual = reason, iterations, residual
 
+    @property
+    def at_start(self) -> bool:
+        """The initial guess itself was outside the residual's domain (no Newton step was taken)."""
+        return self.reason == "DIVERGED_FUNCTION_DOMAIN" and self.iterations == 0
+
 
 @dataclass
 class SolveStats:
