@@ -12,7 +12,9 @@ t_{n+1-af}, and so are the reported forces: that is where the balance of momentu
 from __future__ import annotations
 
 import dolfinx
+import numpy as np
 import ufl
+from mpi4py import MPI
 
 from .solver import NonlinearSolver, SolverError
 from .stepping import Stepper
@@ -55,6 +57,7 @@ class GeneralizedAlpha(Stepper):
             F = F + extra
         self.solver = NonlinearSolver(F, ufl.derivative(F, u, du), u, bcs, solver_options, **kw)
         self.kinetic_form = dolfinx.fem.form(0.5 * mass(self.v_n, self.v_n))
+        self._end_energy = dolfinx.fem.form(energy(u))
         self.u_alpha_out = dolfinx.fem.Function(V, name="displacement_alpha")
         self._saved = [f.x.array.copy() for f in (u, self.u_n, self.v_n, self.a_n)]
 
@@ -100,12 +103,18 @@ class GeneralizedAlpha(Stepper):
 
     def solve(self, t, dt):
         try:
-            return self.solver.solve()
+            stats = self.solver.solve()
         except SolverError as err:
             if not err.at_start:
                 raise
             self.u.x.array[:] = self.u_n.x.array  # the predictor left the domain (det F <= 0): start from u_n
-            return self.solver.solve()
+            stats = self.solver.solve()
+        # The residual holds at the alpha-level; the end-of-step state must be admissible too (det F > 0), or the
+        # next step would start outside the domain.
+        comm = self.u.function_space.mesh.comm
+        if not np.isfinite(comm.allreduce(dolfinx.fem.assemble_scalar(self._end_energy), op=MPI.SUM)):
+            raise SolverError("DIVERGED_FUNCTION_DOMAIN (end-of-step state)", stats.newton, float("nan"))
+        return stats
 
     def accept(self, t, dt):
         """Newmark update of v and a at t_{n+1} (dof-wise, exact for Lagrange elements). ``u_alpha_out`` keeps the

@@ -77,14 +77,14 @@ def _write(name: str, table: list[dict], out: Path) -> None:
     (out / f"{name}.md").write_text("\n".join(lines) + "\n")
 
 
-def tip_radius(scene_path, overrides, out: Path, shapes=("rounded-cone",)) -> list[dict]:
+def tip_radius(scene_path, overrides, out: Path, shapes: tuple[str, ...] | None = None) -> list[dict]:
+    """Table 4's tip radii with the scene's needle shape, or with each of ``shapes``."""
     variants = []
-    for shape in shapes:
+    for shape in shapes or (load_scene(scene_path, overrides).needle.shape,):
         for r_um, (force, stress) in TABLE4.items():
-            label = f"{shape}-{r_um}um"
-            variants.append((label, [f"needle.tip_radius_mm={r_um * 1e-3}", f"needle.shape={shape}"],
-                             dict(paper_max_force_N=force, paper_max_stress_MPa=stress)))
-    return _run_variants("tip_radius" if len(shapes) == 1 else "tip_shape", variants, scene_path, overrides, out)
+            extra = [f"needle.tip_radius_mm={r_um * 1e-3}"] + ([f"needle.shape={shape}"] if shapes else [])
+            variants.append((f"{shape}-{r_um}um", extra, dict(paper_max_force_N=force, paper_max_stress_MPa=stress)))
+    return _run_variants("tip_shape" if shapes else "tip_radius", variants, scene_path, overrides, out)
 
 
 def depth_time(scene_path, overrides, out: Path) -> list[dict]:
