@@ -98,3 +98,29 @@ def force_depth_plot(rows: list[dict], path: Path, title: str) -> None:
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
+
+
+def depth_time_plot(rows: list[dict], path: Path, title: str, epidermis_mm: float, marks: dict[str, float]) -> None:
+    """Tip depth and crack extent against time (um, s), with reference times ``marks`` (label: s) drawn."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = [r["time_s"] for r in rows]
+    fig, ax = plt.subplots(figsize=(5.5, 3.6), dpi=120)
+    for key, label in (("needle_depth_mm", "needle tip"), ("crack_through_mm", "crack from the surface"),
+                       ("crack_damaged_depth_mm", "deepest damage")):
+        ax.plot(t, [r[key] * 1e3 for r in rows], label=label)
+    ax.axhline(epidermis_mm * 1e3, color="0.5", ls=":", lw=1, label="epidermis/dermis")
+    for label, x in marks.items():
+        ax.axvline(x, color="C3", ls="--", lw=1)
+        ax.text(x, ax.get_ylim()[1], label, color="C3", fontsize=7, rotation=90, va="top", ha="right")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("depth below the undeformed surface (um)")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)

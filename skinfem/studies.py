@@ -88,8 +88,20 @@ def tip_radius(scene_path, overrides, out: Path, shapes: tuple[str, ...] | None 
 
 
 def depth_time(scene_path, overrides, out: Path) -> list[dict]:
-    return _run_variants("depth_time", [("run", [], dict(paper_epidermis_passed_s=0.5, paper_dermis_bottom_s=2.5))],
-                         scene_path, overrides, out)
+    """One run; also ``depth_time.png``: tip depth and crack extent against time, the paper's Fig. 5 times marked."""
+    import csv as _csv
+
+    from .output import depth_time_plot
+
+    paper = dict(paper_epidermis_passed_s=0.5, paper_dermis_bottom_s=2.5)
+    table = _run_variants("depth_time", [("run", [], paper)], scene_path, overrides, out)
+    with open(out / "run" / "history.csv") as f:
+        rows = [{k: (float(v) if k != "tip_layer" else v) for k, v in r.items()} for r in _csv.DictReader(f)]
+    scene = load_scene(scene_path, overrides)
+    if rows:
+        depth_time_plot(rows, out / "depth_time.png", scene.title, scene.skin.layers[0].thickness_mm,
+                        {"paper: epidermis passed": 0.5, "paper: dermis bottom": 2.5})
+    return table
 
 
 STUDIES = {

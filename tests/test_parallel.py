@@ -1,5 +1,5 @@
 """Serial and `mpirun -n 2` runs of the same scene give the same force history (1e-6 relative), with the
-cohesive crack too (damage starts at about 50 um of travel in the plane-strain case)."""
+cohesive crack too (damage starts at about 28 um of travel in the plane-strain case)."""
 
 from __future__ import annotations
 
