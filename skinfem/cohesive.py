@@ -49,10 +49,19 @@ class BilinearBK:
                                  f"onset T/K = {T / self.K:.4g} mm (raise K)")
 
     @classmethod
+    def from_section(cls, section, K: float) -> "BilinearBK":
+        """The law of a scene's :class:`skinfem.scene.Cohesive` section (toughness in J/m^2) with stiffness K."""
+        return cls(Tn=section.normal_strength_MPa, Gn=1e-3 * section.normal_toughness_J_per_m2,
+                   Tt=section.shear_strength_MPa, Gt=1e-3 * section.shear_toughness_J_per_m2, K=K,
+                   eta=section.bk_exponent)
+
+    @classmethod
     def paper(cls, K: float) -> "BilinearBK":
-        """The reference paper's Table 2 (Lin & Lan 2019): Tn = 0.7333 MPa, Gn = 37.405 J/m^2, Tt = 0.440 MPa,
-        Gt = 33.664 J/m^2, eta = 1."""
-        return cls(Tn=0.7333, Gn=37.405e-3, Tt=0.440, Gt=33.664e-3, K=K, eta=1.0)
+        """The reference paper's Table 2 (Lin & Lan 2019), the scene's defaults: Tn = 0.7333 MPa,
+        Gn = 37.405 J/m^2, Tt = 0.440 MPa, Gt = 33.664 J/m^2, eta = 1."""
+        from .scene import Cohesive
+
+        return cls.from_section(Cohesive(), K)
 
     def toughness(self, B):
         """Gc(B) = Gn + (Gt - Gn) B^eta (N/mm)."""
@@ -64,6 +73,16 @@ class BilinearBK:
         Be = B**self.eta
         d0 = (d0n**2 + (d0t**2 - d0n**2) * Be) ** 0.5
         return d0, (d0n * dfn + (d0t * dft - d0n * dfn) * Be) / d0
+
+    @property
+    def mode_one_openings(self) -> tuple[float, float]:
+        """(onset Tn/K, final 2 Gn/Tn) openings of pure mode I (mm)."""
+        return self.Tn / self.K, 2.0 * self.Gn / self.Tn
+
+    @staticmethod
+    def _damage(m, d0, df, ops):
+        """D = df (m - d0) / (m (df - d0)) clipped to [0, 1], for the largest opening m (> 0)."""
+        return ops.max(0.0, ops.min(1.0, df * (m - d0) / (m * (df - d0))))
 
     def effective_opening(self, dn, dt2, ops=NUMPY, eps2: float = 0.0):
         """lam = sqrt(<dn>^2 + |dt|^2 + eps2) (mm): the history variable's argument (``eps2`` keeps its
@@ -77,37 +96,27 @@ class BilinearBK:
         pos = ops.max(dn, 0.0)
         lam = self.effective_opening(dn, dt2, ops, eps2=1e-30)
         d0, df = self.onset_final(dt2 / (lam * lam))  # mode mix B
-        m = ops.max(kappa, lam)
-        D = ops.max(0.0, ops.min(1.0, df * (m - d0) / (m * (df - d0))))
+        D = self._damage(ops.max(kappa, lam), d0, df, ops)
         return (1.0 - D) * self.K * pos + self.K * (dn - pos), (1.0 - D) * self.K * dt
-
 
     def mode_one(self, dn, kappa, ops=UFL):
         """Normal traction (MPa) of a pure mode I opening dn (mm) with history kappa (no tangential opening)."""
-        d0, df = self.Tn / self.K, 2.0 * self.Gn / self.Tn
         pos = ops.max(dn, 0.0)
-        m = ops.max(ops.max(kappa, pos), 1e-300)
-        D = ops.max(0.0, ops.min(1.0, df * (m - d0) / (m * (df - d0))))
+        D = self._damage(ops.max(ops.max(kappa, pos), 1e-300), *self.mode_one_openings, ops)
         return (1.0 - D) * self.K * pos + self.K * (dn - pos)
 
     def mode_one_damage(self, kappa: np.ndarray) -> np.ndarray:
-        d0, df = self.Tn / self.K, 2.0 * self.Gn / self.Tn
-        m = np.maximum(kappa, 1e-300)
-        return np.clip(df * (m - d0) / (m * (df - d0)), 0.0, 1.0)
+        return self._damage(np.maximum(kappa, 1e-300), *self.mode_one_openings, NUMPY)
 
     def mode_one_energies(self, kappa, dn, ops=UFL):
         """(dissipated, stored) energy per unit crack area (N/mm) at history kappa and current opening dn:
-        dissipated = work of the monotonic curve up to kappa minus what the secant unloading gives back."""
-        d0, df, Tc = self.Tn / self.K, 2.0 * self.Gn / self.Tn, self.Tn
+        dissipated = work of the monotonic curve up to kappa minus what the secant unloading gives back; stored =
+        t dn / 2 (the secant branch, and the compression penalty)."""
+        (d0, df), Tc = self.mode_one_openings, self.Tn
         k = ops.min(ops.max(kappa, d0), df)
         t_k = Tc * (df - k) / (df - d0)  # traction on the softening branch at k
         work = 0.5 * Tc * d0 + 0.5 * (Tc + t_k) * (k - d0)
-        dissipated = work - 0.5 * t_k * k
-        pos = ops.max(dn, 0.0)
-        m = ops.max(ops.max(kappa, pos), 1e-300)
-        D = ops.max(0.0, ops.min(1.0, df * (m - d0) / (m * (df - d0))))
-        neg = dn - pos
-        return dissipated, 0.5 * (1.0 - D) * self.K * pos * pos + 0.5 * self.K * neg * neg
+        return work - 0.5 * t_k * k, 0.5 * self.mode_one(dn, kappa, ops) * dn
 
 
 def nodal_rule(facet: str, degree: int) -> dict:
@@ -146,7 +155,8 @@ class SymmetryCrack:
         self.kappa = dolfinx.fem.Function(self.Q, name="crack_opening_history_mm")
         fdim = msh.topology.dim - 1
         self.nodes = dolfinx.fem.locate_dofs_topological(self.Q, fdim, facet_tags.find(tag))
-        self.z = self.Q.tabulate_dof_coordinates()[self.nodes, msh.geometry.dim - 1]
+        self.X = self.Q.tabulate_dof_coordinates()[self.nodes, : msh.geometry.dim]  # reference node positions
+        self.z = self.X[:, -1]
         nown = self.Q.dofmap.index_map.size_local
         self.owned = self.nodes < nown
         facet_cell = {1: "interval", 2: "triangle"}[fdim]
@@ -168,7 +178,7 @@ class SymmetryCrack:
 
     def failed_area_form(self):
         """Area (mm^2; plane strain: x thickness) of the fully failed part of the modelled face."""
-        df = 2.0 * self.law.Gn / self.law.Tn
+        df = self.law.mode_one_openings[1]
         return ufl.conditional(ufl.ge(self.kappa, df), 1.0, 0.0) * self.weight * self.ds
 
     def nodal_opening(self, u: dolfinx.fem.Function) -> np.ndarray:

@@ -102,13 +102,7 @@ class GeneralizedAlpha(Stepper):
         self.set_time(t + (1.0 - self.af) * dt)
 
     def solve(self, t, dt):
-        try:
-            stats = self.solver.solve()
-        except SolverError as err:
-            if not err.at_start:
-                raise
-            self.u.x.array[:] = self.u_n.x.array  # the predictor left the domain (det F <= 0): start from u_n
-            stats = self.solver.solve()
+        stats = self.solver.solve(fallback=self.u_n.x.array)  # if the predictor left the domain, start from u_n
         # The residual holds at the alpha-level; the end-of-step state must be admissible too (det F > 0), or the
         # next step would start outside the domain.
         comm = self.u.function_space.mesh.comm

@@ -127,6 +127,12 @@ class Problem:
         g = self.contact.gap(self.kin.position(w))
         return ufl.conditional(ufl.lt(g, 0.0), 1.0, 0.0) * self.w * self.ds_contact
 
+    def nodal_gaps(self, X: np.ndarray, nodes: np.ndarray, u) -> np.ndarray:
+        """Signed distance (mm) from the needle of the nodes ``nodes`` (reference coordinates X, one row each)
+        displaced by u."""
+        x = (X + u.x.array.reshape(-1, self.gdim)[nodes]).T
+        return signed_distance(self.shape, x, float(self.tip.value), self.model.kind, ops=NUMPY)
+
     def max_penetration(self, u) -> float:
         """Largest penetration (mm) of the top-surface nodes into the needle (0 if none)."""
         if not hasattr(self, "_top_dofs"):
@@ -134,18 +140,13 @@ class Problem:
             self._top_dofs = dolfinx.fem.locate_dofs_topological(
                 self.V, fdim, self.model.facet_tags.find(FACETS["top"]))
             self._top_X = self.V.tabulate_dof_coordinates()[self._top_dofs, : self.gdim]
-        bs = self.gdim
-        disp = u.x.array.reshape(-1, bs)[self._top_dofs]
-        x = (self._top_X + disp).T
-        g = signed_distance(self.shape, x, float(self.tip.value), self.model.kind, ops=NUMPY)
+        g = self.nodal_gaps(self._top_X, self._top_dofs, u)
         local = float(-np.min(g)) if g.size else 0.0
         return max(0.0, self.model.mesh.comm.allreduce(local, op=MPI.MAX))
 
     def pressed(self, crack: SymmetryCrack, u, tol: float) -> np.ndarray:
         """Mask of the crack nodes within ``tol`` (mm) of the needle surface (or inside it)."""
-        X = crack.Q.tabulate_dof_coordinates()[crack.nodes, : self.gdim]
-        x = (X + u.x.array.reshape(-1, self.gdim)[crack.nodes]).T
-        return signed_distance(self.shape, x, float(self.tip.value), self.model.kind, ops=NUMPY) < tol
+        return self.nodal_gaps(crack.X, crack.nodes, u) < tol
 
     def stress_expression(self, w):
         """(von Mises stress (MPa), det F) per layer, as UFL expressions: list of (vm_i, J)."""

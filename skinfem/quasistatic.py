@@ -8,7 +8,7 @@ from __future__ import annotations
 import dolfinx
 import ufl
 
-from .solver import NonlinearSolver, SolverError
+from .solver import NonlinearSolver
 from .stepping import Stepper
 
 
@@ -44,13 +44,7 @@ class QuasiStatic(Stepper):
         self.set_time(t + dt)
 
     def solve(self, t, dt):
-        try:
-            return self.solver.solve()
-        except SolverError as err:
-            if not err.at_start:
-                raise
-            self.u.x.array[:] = self._saved  # the extrapolation left the domain (det F <= 0): start from u_n
-            return self.solver.solve()
+        return self.solver.solve(fallback=self._saved)  # if the extrapolation left the domain, start from u_n
 
     def accept(self, t, dt):
         self.u_prev[:] = self._saved

@@ -46,7 +46,7 @@ class RunResult:
     cutbacks: int
     wall: float
     out: Path | None
-    events: list = field(default_factory=list)  # skinfem.events.Event, for runs with a crack
+    events: list = field(default_factory=list)  # skinfem.events.Event of the history
 
 
 class Monitor:
@@ -156,14 +156,13 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     problem = Problem(scene, model)
     dofs = problem.V.dofmap.index_map.size_global * problem.V.dofmap.index_map_bs
     sv = scene.solver
-    kw = dict(solver_options=dict(sv.petsc_options), rtol=sv.rtol, atol=sv.atol, max_it=sv.max_iterations)
+    kw = dict(solver_options=dict(sv.petsc_options), rtol=sv.rtol, atol=sv.atol, max_it=sv.max_iterations,
+              work=problem.cohesive_work, history=problem.update_history)
     if sv.analysis == "quasi-static":
-        kw.update(work=problem.cohesive_work, history=problem.update_history)
         stepper = QuasiStatic(problem.u, problem.energy, problem.bcs, problem.set_time,
                               load=scene.motion.travel, **kw)
         w = problem.u
     else:
-        kw.update(work=problem.cohesive_work, history=problem.update_history)
         stepper = GeneralizedAlpha(problem.u, problem.energy, problem.mass, problem.bcs, problem.set_time,
                                    scheme=sv.scheme, rho_inf=sv.rho_infinity, **kw)
         w = stepper.u_alpha_out
@@ -227,10 +226,10 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
         if fields is not None:
             fields.close()
     rows = history.rows
-    found = puncture_events.detect(rows, scene.skin.layers[0].thickness_mm) if problem.cracks else []
-    if out is not None and comm.rank == 0 and found:
-        puncture_events.write(found, out / "events.csv")
-    if found:
+    found = puncture_events.detect(rows, scene.skin.layers[0].thickness_mm)
+    if problem.cracks and found:  # events.csv and the summary are for runs that can puncture
+        if out is not None and comm.rank == 0:
+            puncture_events.write(found, out / "events.csv")
         say("skinfem: events\n" + puncture_events.summary(found))
     if out is not None and rows and comm.rank == 0 and scene.output.plots:
         force_depth_plot(rows, out / "force_depth.png", scene.title)

@@ -320,8 +320,7 @@ class Scene(_Strict):
 
         c = self.cohesive
         K = c.stiffness_N_per_mm3 or c.stiffness_factor * self.top_layer.youngs_modulus / self.mesh.h_path
-        return BilinearBK(Tn=c.normal_strength_MPa, Gn=1e-3 * c.normal_toughness_J_per_m2, Tt=c.shear_strength_MPa,
-                          Gt=1e-3 * c.shear_toughness_J_per_m2, K=K, eta=c.bk_exponent)
+        return BilinearBK.from_section(c, K)
 
     @property
     def top_layer(self) -> Layer:

@@ -122,8 +122,19 @@ class NonlinearSolver:
         dolfinx.fem.petsc.assemble_matrix(A, self.J, bcs=self.bcs)
         A.assemble()
 
-    def solve(self) -> SolveStats:
-        """Solve from the current value of ``u`` (the initial guess); ``u`` holds the solution on return."""
+    def solve(self, fallback: np.ndarray | None = None) -> SolveStats:
+        """Solve from the current value of ``u`` (the initial guess); ``u`` holds the solution on return. If the
+        guess is outside the residual's domain (det F <= 0 before any Newton step) and ``fallback`` (a dof array,
+        e.g. the last converged state) is given, start again from it."""
+        try:
+            return self._solve()
+        except SolverError as err:
+            if fallback is None or not err.at_start:
+                raise
+            self.u.x.array[:] = fallback
+            return self._solve()
+
+    def _solve(self) -> SolveStats:
         dolfinx.fem.petsc.set_bc(self.u.x.petsc_vec, self.bcs)
         self.u.x.petsc_vec.copy(self.x)
         self.snes.solve(None, self.x)

@@ -1,8 +1,9 @@
 """Adaptive time stepping shared by the quasi-static and dynamic steppers.
 
 A step that fails (SNES diverges, or a non-finite state) is restored and retried with half the time step, and the
-run goes on with the step that worked; after an easy step (few Newton iterations) the step grows by 1.5x. Output times are hit exactly. Below ``dt_min`` the run
-stops with :class:`SteppingError`; everything accepted before stays written.
+run goes on with the step that worked; after an easy step (few Newton iterations) the step grows by 1.5x. Output
+times are hit exactly. Below ``dt_min`` the run stops with :class:`SteppingError`; everything accepted before stays
+written.
 """
 
 from __future__ import annotations

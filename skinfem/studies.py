@@ -23,32 +23,31 @@ from .scene import load_scene
 TABLE4 = {5: (0.06, 75.0), 10: (0.27, 74.0), 20: (1.22, 73.3), 22: (1.77, 73.3)}  # um: (N, MPa), paper Table 4
 
 
-def _summarise(label: str, scene, result=None, error: str = "") -> dict:
-    from .events import detect
-
-    rows = result.rows if result is not None else []
-    ev = {e.name: e for e in detect(rows, scene.skin.layers[0].thickness_mm)} if rows else {}
-    vm = [max((r[k] for r in rows), default=0.0) for k in rows[0] if k.startswith("max_von_mises")] if rows else []
+def _summarise(label: str, scene, result, error: str = "") -> dict:
+    rows = result.rows
+    ev = {e.name: e for e in result.events}
+    vm = [max(r[k] for r in rows) for k in rows[0] if k.startswith("max_von_mises")] if rows else []
     peak, punct, ins = ev.get("peak_force"), ev.get("epidermis_puncture"), ev.get("insertion_force")
     deepest = ev.get("deepest")
     return dict(variant=label, model=scene.skin.model, force_unit="N/mm" if scene.skin.model == "plane-strain" else "N",
                 peak_force=peak.reaction_force_N if peak else "", peak_depth_mm=peak.needle_depth_mm if peak else "",
                 puncture_depth_mm=punct.needle_depth_mm if punct else "", puncture_time_s=punct.time_s if punct else "",
-                insertion_force=ins.reaction_force_N if ins else "", insertion_depth_mm=ins.needle_depth_mm if ins else "",
+                insertion_force=ins.reaction_force_N if ins else "",
+                insertion_depth_mm=ins.needle_depth_mm if ins else "",
                 deepest_mm=deepest.needle_depth_mm if deepest else "", max_von_mises_MPa=max(vm) if vm else "",
-                dofs=result.dofs if result else "", steps=result.steps if result else "",
-                newton=result.newton if result else "", cutbacks=result.cutbacks if result else "",
-                wall_s=result.wall if result else "", status=error or "completed")
+                dofs=result.dofs, steps=result.steps, newton=result.newton, cutbacks=result.cutbacks,
+                wall_s=result.wall, status=error or "completed")
 
 
-def _run_variants(name: str, variants: list[tuple[str, list[str], dict]], scene_path, overrides, out: Path) -> list[dict]:
+def _run_variants(name: str, variants: list[tuple[str, list[str], dict]], scene_path, overrides, out: Path):
+    """Run each (label, overrides, paper values) variant; write the table as it grows. Returns (table, results)."""
     from .run import RunError, run
 
     out.mkdir(parents=True, exist_ok=True)
-    table = []
+    table, results = [], []
     for label, extra, paper in variants:
         scene = load_scene(scene_path, list(overrides) + extra)
-        result, error = None, ""
+        error = ""
         try:
             result = run(scene, out / label)
         except RunError as err:
@@ -58,8 +57,9 @@ def _run_variants(name: str, variants: list[tuple[str, list[str], dict]], scene_
         row = _summarise(label, scene, result, error)
         row.update(paper)
         table.append(row)
+        results.append(result)
         _write(name, table, out)
-    return table
+    return table, results
 
 
 def _write(name: str, table: list[dict], out: Path) -> None:
@@ -84,22 +84,18 @@ def tip_radius(scene_path, overrides, out: Path, shapes: tuple[str, ...] | None 
         for r_um, (force, stress) in TABLE4.items():
             extra = [f"needle.tip_radius_mm={r_um * 1e-3}"] + ([f"needle.shape={shape}"] if shapes else [])
             variants.append((f"{shape}-{r_um}um", extra, dict(paper_max_force_N=force, paper_max_stress_MPa=stress)))
-    return _run_variants("tip_shape" if shapes else "tip_radius", variants, scene_path, overrides, out)
+    return _run_variants("tip_shape" if shapes else "tip_radius", variants, scene_path, overrides, out)[0]
 
 
 def depth_time(scene_path, overrides, out: Path) -> list[dict]:
     """One run; also ``depth_time.png``: tip depth and crack extent against time, the paper's Fig. 5 times marked."""
-    import csv as _csv
-
     from .output import depth_time_plot
 
     paper = dict(paper_epidermis_passed_s=0.5, paper_dermis_bottom_s=2.5)
-    table = _run_variants("depth_time", [("run", [], paper)], scene_path, overrides, out)
-    with open(out / "run" / "history.csv") as f:
-        rows = [{k: (float(v) if k != "tip_layer" else v) for k, v in r.items()} for r in _csv.DictReader(f)]
+    table, (result,) = _run_variants("depth_time", [("run", [], paper)], scene_path, overrides, out)
     scene = load_scene(scene_path, overrides)
-    if rows:
-        depth_time_plot(rows, out / "depth_time.png", scene.title, scene.skin.layers[0].thickness_mm,
+    if result.rows:
+        depth_time_plot(result.rows, out / "depth_time.png", scene.title, scene.skin.layers[0].thickness_mm,
                         {"paper: epidermis passed": 0.5, "paper: dermis bottom": 2.5})
     return table
 

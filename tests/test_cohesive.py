@@ -22,28 +22,42 @@ from skinfem.solver import NonlinearSolver
 LAW = BilinearBK.paper(K=500.0)  # K: onset at 1.5e-3 mm, 1.5 % of the final opening 0.102 mm
 
 
-def pull(direction: tuple[float, float], path: np.ndarray):
-    """Block [0,1]^2 (mm, 1 mm thick) on the cohesive interface y = 0; the top moves by path[k] * direction.
-    Returns (opening_n, opening_t, traction_n, traction_t) per step, at the interface (uniform)."""
-    msh = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, 2, 2)
-    V = dolfinx.fem.functionspace(msh, ("Lagrange", 1, (2,)))
+def block(nx: int, degree: int, tag: int, quadrature_degree: int | None = None):
+    """Block [0,1]^2 (mm, 1 mm thick) of a material ~1e5 x stiffer than the interface (its Poisson contraction adds
+    < 1e-4 of a spurious mode mix), the facets y = 0 tagged ``tag``, the top y = 1 moved by the Constant ``g``.
+    Returns (V, u, elastic residual, tags, bottom facets, [bc], g)."""
+    msh = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, nx, 2)
+    V = dolfinx.fem.functionspace(msh, ("Lagrange", degree, (2,)))
     u = dolfinx.fem.Function(V)
+    kin = Kinematics("plane-strain", ufl.SpatialCoordinate(msh))
+    Wi, U = ogden.split_energy(kin.F(u), [1e5], [2.0], 2e6)
+    dx = ufl.dx if quadrature_degree is None else ufl.dx(metadata={"quadrature_degree": quadrature_degree})
+    R = ufl.derivative((Wi + U) * dx, u, ufl.TestFunction(V))
+    bottom = dolfinx.mesh.locate_entities_boundary(msh, 1, lambda x: np.isclose(x[1], 0.0))
+    top = dolfinx.mesh.locate_entities_boundary(msh, 1, lambda x: np.isclose(x[1], 1.0))
+    tags = dolfinx.mesh.meshtags(msh, 1, bottom, np.full(bottom.size, tag, dtype=np.int32))
+    g = dolfinx.fem.Constant(msh, np.zeros(2))
+    bc = dolfinx.fem.dirichletbc(g, dolfinx.fem.locate_dofs_topological(V, 1, top), V)
+    return V, u, R, tags, bottom, [bc], g
+
+
+def solver_for(R, u, bcs) -> NonlinearSolver:
+    return NonlinearSolver(R, ufl.derivative(R, u, ufl.TrialFunction(u.function_space)), u, bcs, rtol=1e-10,
+                           atol=1e-9, max_it=40)
+
+
+def pull(direction: tuple[float, float], path: np.ndarray):
+    """The block on the cohesive interface y = 0; the top moves by path[k] * direction.
+    Returns (opening_n, opening_t, traction_n, traction_t) per step, at the interface (uniform)."""
+    V, u, R, tags, bottom, bcs, g = block(2, 1, 1)
+    msh, fdim = V.mesh, 1
     Q = dolfinx.fem.functionspace(msh, ("Lagrange", 1))
     kappa = dolfinx.fem.Function(Q)
-    kin = Kinematics("plane-strain", ufl.SpatialCoordinate(msh))
-    # a block ~1e5 x stiffer than the interface: its Poisson contraction adds < 1e-4 of a spurious mode mix
-    Wi, U = ogden.split_energy(kin.F(u), [1e5], [2.0], 2e6)
-    v, du = ufl.TestFunction(V), ufl.TrialFunction(V)
-    fdim = 1
-    bottom = dolfinx.mesh.locate_entities_boundary(msh, fdim, lambda x: np.isclose(x[1], 0.0))
-    top = dolfinx.mesh.locate_entities_boundary(msh, fdim, lambda x: np.isclose(x[1], 1.0))
-    tags = dolfinx.mesh.meshtags(msh, fdim, bottom, np.full(bottom.size, 1, dtype=np.int32))
+    v = ufl.TestFunction(V)
     ds = ufl.Measure("ds", msh, subdomain_data=tags, metadata={"quadrature_rule": "vertex", "quadrature_degree": 1})
     tn, tt = LAW.traction(u[1], u[0], kappa)
-    R = ufl.derivative(Wi * ufl.dx + U * ufl.dx, u, v) + (tn * v[1] + tt * v[0]) * ds(1)
-    g = dolfinx.fem.Constant(msh, np.zeros(2))
-    bc = dolfinx.fem.dirichletbc(g, dolfinx.fem.locate_dofs_topological(V, fdim, top), V)
-    solver = NonlinearSolver(R, ufl.derivative(R, u, du), u, [bc], rtol=1e-10, atol=1e-9, max_it=40)
+    R = R + (tn * v[1] + tt * v[0]) * ds(1)
+    solver = solver_for(R, u, bcs)
     forms = [dolfinx.fem.form(f * ds(1)) for f in (u[1], u[0], tn, tt)]
     node_dofs = dolfinx.fem.locate_dofs_topological(V, fdim, bottom)
     k_dofs = dolfinx.fem.locate_dofs_topological(Q, fdim, bottom)
@@ -127,21 +141,10 @@ def test_symmetry_crack_dissipates_half_the_toughness(degree):
     """A block [0,1]^2 on the symmetry plane y = 0 pulled up, unloaded and pulled to full separation: the face's
     traction follows the bilinear law of the full opening 2 u_y, unloading follows the secant, and the work done on
     the half model (and the reported dissipation) is Gc/2 per unit face area."""
-    msh = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, 3, 2)
-    V = dolfinx.fem.functionspace(msh, ("Lagrange", degree, (2,)))
-    u = dolfinx.fem.Function(V)
-    kin = Kinematics("plane-strain", ufl.SpatialCoordinate(msh))
-    Wi, U = ogden.split_energy(kin.F(u), [1e5], [2.0], 2e6)
-    v, du = ufl.TestFunction(V), ufl.TrialFunction(V)
-    bottom = dolfinx.mesh.locate_entities_boundary(msh, 1, lambda x: np.isclose(x[1], 0.0))
-    top = dolfinx.mesh.locate_entities_boundary(msh, 1, lambda x: np.isclose(x[1], 1.0))
-    tags = dolfinx.mesh.meshtags(msh, 1, bottom, np.full(bottom.size, 7, dtype=np.int32))
+    V, u, R, tags, bottom, bcs, g = block(3, degree, 7, quadrature_degree=2 * degree)
+    msh = V.mesh
     crack = SymmetryCrack(LAW, V, tags, 7, axis=1)
-    dx = ufl.dx(metadata={"quadrature_degree": 2 * degree})
-    R = ufl.derivative((Wi + U) * dx, u, v) + crack.virtual_work(u, v)
-    g = dolfinx.fem.Constant(msh, np.zeros(2))
-    bc = dolfinx.fem.dirichletbc(g, dolfinx.fem.locate_dofs_topological(V, 1, top), V)
-    solver = NonlinearSolver(R, ufl.derivative(R, u, du), u, [bc], rtol=1e-10, atol=1e-9, max_it=40)
+    solver = solver_for(R + crack.virtual_work(u, ufl.TestFunction(V)), u, bcs)
     ds = ufl.Measure("ds", msh, subdomain_data=tags)
     uy, tn = (dolfinx.fem.form(f * ds(7)) for f in (u[1], LAW.mode_one(2 * u[1], crack.kappa)))
     diss = dolfinx.fem.form(crack.energy_forms(u)[0])
