@@ -21,6 +21,7 @@ from mpi4py import MPI
 from . import events as puncture_events
 from . import mesh as meshing
 from . import regime as regimes
+from .hybrid import QuasiStaticWithSnaps, Relaxation
 from .impact import NeedleImpact
 from .newmark import GeneralizedAlpha
 from .output import Fields, History, energy_plot, force_depth_plot
@@ -152,13 +153,24 @@ def _steppers(scene, problem, analysis: str):
     sv, motion = scene.solver, scene.motion
     kw = dict(solver_options=dict(sv.petsc_options), rtol=sv.rtol, atol=sv.atol, max_it=sv.max_iterations,
               work=problem.cohesive_work, history=problem.update_history)
-    if analysis == "quasi-static":
-        stepper = QuasiStatic(problem.u, problem.energy, problem.bcs, problem.set_time, load=motion.travel, **kw)
-        return stepper, stepper, problem.u
+    if analysis in ("quasi-static", "hybrid"):
+        static = QuasiStatic(problem.u, problem.energy, problem.bcs, problem.set_time, load=motion.travel, **kw)
+        if analysis == "quasi-static":
+            return static, static, problem.u
     impact = motion.drive == "impact"
     set_time = (lambda t: problem.set_time(t, move_needle=False)) if impact else problem.set_time
     skin = GeneralizedAlpha(problem.u, problem.energy, problem.mass, problem.bcs, set_time, scheme=sv.scheme,
                             rho_inf=sv.rho_infinity, damping=problem.damping, momentum=problem.momentum_form, **kw)
+    if analysis == "hybrid":
+        relax = None
+        if sv.snap == "relaxation":
+            layers = scene.skin.layers
+            rho, mu = min(x.density_t_per_mm3 for x in layers), max(x.shear_modulus for x in layers)
+            tau0 = rho * scene.mesh.h_path**2 / mu
+            relax = Relaxation(problem.u, problem.energy, problem.mass, problem.bcs, tau0,
+                               **{k: v for k, v in kw.items() if k != "history"})
+        stepper = QuasiStaticWithSnaps(static, skin, relax)
+        return stepper, skin, stepper.u_report
     if not impact:
         return skin, skin, skin.u_alpha_out
     force = dolfinx.fem.form(problem.force_form(skin.u_alpha))
@@ -187,6 +199,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     analysis = regime.analysis
     stepper, skin, w = _steppers(scene, problem, analysis)
     impact = stepper if isinstance(stepper, NeedleImpact) else None
+    hybrid = stepper if isinstance(stepper, QuasiStaticWithSnaps) else None
     monitor = Monitor(problem, w)
     names = problem.model.layer_names
     columns = (["time_s", "balance_time_s", "needle_travel_mm", "needle_depth_mm", "reaction_force_N", "support_reaction_N",
@@ -194,7 +207,8 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
                + ["min_det_F", "crack_area_mm2", "crack_through_mm", "crack_failed_depth_mm", "crack_damaged_depth_mm",
                   "external_work_mJ", "elastic_energy_mJ", "contact_energy_mJ", "cohesive_stored_mJ",
                   "cohesive_dissipation_mJ", "kinetic_energy_mJ", "damping_dissipation_mJ",
-                  "needle_kinetic_energy_mJ", "energy_residual_mJ", "needle_velocity_mm_per_s",
+                  "needle_kinetic_energy_mJ", "relaxed_kinetic_mJ", "energy_residual_mJ", "step_kind",
+                  "needle_velocity_mm_per_s",
                   "skin_momentum_N_s", "newton_iterations", "krylov_iterations", "cutbacks", "dt_s", "wall_s"])
     history = History(out / "history.csv", columns, comm) if out is not None else _Memory(columns)
     fields = Fields(out / "fields.xdmf", problem) if (out is not None and scene.output.xdmf) else None
@@ -206,7 +220,8 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     bottoms = scene.skin.layer_bottoms_mm
 
     def on_step(info):
-        t_eval = info.time if analysis == "quasi-static" else info.time - skin.af * info.dt
+        af = 0.0 if analysis == "quasi-static" else (hybrid or skin).af
+        t_eval = info.time - af * info.dt
         travel = problem.travel  # where the needle was for the accepted solve (the alpha-level if dynamic)
         vmax, vm_cells, jmin = monitor.stresses()
         k = model.replicas  # report the whole needle's force, not the modelled part's
@@ -223,13 +238,15 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
         ext["W"] += 0.5 * (ext["force"] + row["reaction_force_N"]) * (travel - ext["travel"])
         ext["travel"], ext["force"] = travel, row["reaction_force_N"]
         energies = {key: k * val for key, val in monitor.energies().items()}
-        dynamic = analysis == "dynamic"
+        dynamic = analysis != "quasi-static"  # a hybrid run's skin stepper is at rest after a quasi-static step
+        relaxed = k * hybrid.relaxed_kinetic if hybrid else 0.0
         kinetic = k * assemble_scalar(skin.kinetic_form) if dynamic else 0.0
         damping = k * skin.damping_dissipation if dynamic else 0.0
         v_needle = impact.v if impact is not None else motion.velocity(t_eval)
         row.update(external_work_mJ=ext["W"], **energies, kinetic_energy_mJ=kinetic, damping_dissipation_mJ=damping,
-                   needle_kinetic_energy_mJ=impact.energy() if impact else 0.0,
-                   energy_residual_mJ=ext["W"] - sum(energies.values()) - kinetic - damping,
+                   needle_kinetic_energy_mJ=impact.energy() if impact else 0.0, relaxed_kinetic_mJ=relaxed,
+                   energy_residual_mJ=ext["W"] - sum(energies.values()) - kinetic - damping - relaxed,
+                   step_kind=hybrid.kind if hybrid else ("dynamic" if analysis == "dynamic" else "static"),
                    needle_velocity_mm_per_s=v_needle, skin_momentum_N_s=k * skin.momentum() if dynamic else 0.0)
         row.update(newton_iterations=info.newton, krylov_iterations=info.krylov,
                    cutbacks=info.cutbacks, dt_s=info.dt, wall_s=time.perf_counter() - t_start)
@@ -241,7 +258,8 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
             fields.write(info.time, problem.u, vm_cells)
         crack = f"  cracked to {row['crack_through_mm'] * 1e3:6.1f} um" if problem.cracks else ""
         say(f"  step {info.step:4d}  t = {info.time:.5g} s  depth = {row['needle_depth_mm'] * 1e3:7.2f} um  "
-            f"F = {row['reaction_force_N'] * 1e3:9.4f} mN{crack}  Newton {info.newton}  cutbacks {info.cutbacks}")
+            f"F = {row['reaction_force_N'] * 1e3:9.4f} mN{crack}  Newton {info.newton}  cutbacks {info.cutbacks}"
+            f"{'  dynamic' if hybrid and hybrid.dynamic else ''}")
         ext["W_max"] = max(ext.get("W_max", 0.0), abs(ext["W"]))
         check_state(row, scene, bool(problem.visco), info, ext["W_max"])
         if impact is not None:
@@ -283,8 +301,9 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
                        f"{(problem.travel - scene.needle.initial_gap_mm) * 1e3:.2f} um): "
                        f"{failure}{where}", result) from failure
     ended = f" ({result.stop_reason})" if result.stop_reason else ""
+    snaps = f", {hybrid.snaps} switches to dynamics" if hybrid else ""
     say(f"skinfem: done{ended}, {len(rows)} steps, {totals['newton']} Newton iterations, {totals['cutbacks']} "
-        f"cutbacks, {result.wall:.1f} s")
+        f"cutbacks{snaps}, {result.wall:.1f} s")
     return result
 
 
@@ -321,7 +340,7 @@ def run_or_stop(scene, out=None, log=None) -> tuple[RunResult, str]:
 
 
 ENERGY_TERMS = ("elastic_energy_mJ", "contact_energy_mJ", "cohesive_stored_mJ", "cohesive_dissipation_mJ",
-                "kinetic_energy_mJ", "damping_dissipation_mJ")
+                "kinetic_energy_mJ", "damping_dissipation_mJ", "relaxed_kinetic_mJ")
 
 
 def energy_balance(rows: list[dict]) -> str:

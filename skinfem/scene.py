@@ -319,11 +319,14 @@ class Solver(_Strict):
     """Analysis type, time stepping and PETSc options (passed to our SNES under its own prefix).
 
     ``analysis = "auto"`` chooses quasi-static or dynamic from the scene's inertia estimates
-    (:mod:`skinfem.regime`); the choice and the estimates are written with the outputs. Rayleigh damping
+    (:mod:`skinfem.regime`); the choice and the estimates are written with the outputs. ``"hybrid"``: quasi-static
+    steps, dynamic ones only through the instabilities (crack snap-through) until equilibrium is found again
+    (:mod:`skinfem.hybrid`). Rayleigh damping
     C = rayleigh_mass_per_s M + rayleigh_stiffness_s K0 (K0: the skin's small-strain stiffness) acts in dynamic
     runs; off by default."""
 
-    analysis: Literal["auto", "quasi-static", "dynamic"] = "auto"
+    analysis: Literal["auto", "quasi-static", "dynamic", "hybrid"] = "auto"
+    snap: Literal["inertia", "relaxation"] = "inertia"  # how a hybrid analysis crosses a snap (skinfem.hybrid)
     rayleigh_mass_per_s: float = Field(default=0.0, ge=0.0, le=1e9)
     rayleigh_stiffness_s: float = Field(default=0.0, ge=0.0, le=1.0)
     scheme: Literal["newmark", "generalized-alpha"] = "generalized-alpha"
@@ -405,9 +408,9 @@ class Scene(_Strict):
                 self.cohesive_law(name)
             except ValueError as err:
                 raise ValueError(f"cohesive.layers.{name}: {err}") from None
-        if motion.drive == "impact" and self.solver.analysis == "quasi-static":
-            raise ValueError("solver.analysis = 'quasi-static' with motion.drive = 'impact': an impact is "
-                             "dynamic (use 'auto' or 'dynamic')")
+        if motion.drive == "impact" and self.solver.analysis in ("quasi-static", "hybrid"):
+            raise ValueError(f"solver.analysis = {self.solver.analysis!r} with motion.drive = 'impact': an impact "
+                             "is dynamic (use 'auto' or 'dynamic')")
         if self.solver.dt_max_s is not None and self.solver.dt_min_s >= self.solver.dt_max_s:
             raise ValueError(f"solver.dt_min_s = {self.solver.dt_min_s} must be < dt_max_s = {self.solver.dt_max_s}")
         return self

@@ -1,0 +1,175 @@
+"""Quasi-static stepping with dynamic snaps: inertia only where equilibrium is lost.
+
+A slowly driven needle is in equilibrium almost everywhere, but a crack can grow unstably (the puncture is a
+snap-through), and a quasi-static step cannot cross that. This stepper takes quasi-static steps; a step quasi-static
+cannot take is taken again by implicit dynamics (generalized-alpha) starting from rest at the last equilibrium, and
+dynamic steps go on until a quasi-static solve from the current state converges again: the system has reached a
+new equilibrium (the crack has arrested). The kinetic energy left at that moment is removed (``relaxed_kinetic``,
+mJ of the modelled part, summed) — it is what the real skin would ring away over ~1 ms, during which a needle at
+0.36 mm/s moves 0.4 um.
+
+Returning costs a failed quasi-static solve when the snap is still going on, so it is tried after 1, 2, 4, ...
+dynamic steps (at most every ``MAX_WAIT`` steps). Abaqus offers the same pairing as a dynamic procedure with
+"application = quasi-static"; here the dynamics runs only through the snaps.
+"""
+
+from __future__ import annotations
+
+import dolfinx
+from mpi4py import MPI
+
+import ufl
+
+from .newmark import GeneralizedAlpha
+from .quasistatic import QuasiStatic
+from .solver import NonlinearSolver, SolveStats, SolverError
+from .stepping import Stepper
+
+#: The longest run of dynamic steps between two attempts to return to quasi-static stepping.
+MAX_WAIT = 32
+
+
+class Relaxation:
+    """Pseudo-transient continuation of a quasi-static step Newton cannot take: the overdamped flow
+    (1/tau) M (u - u_k) + R(u) = 0 from the last equilibrium, the needle held at the step's position, with the
+    pseudo-time step tau (s^2: M is the mass matrix) growing x4 after each easy solve until a Newton solve of the
+    static step from u_k converges. The flow goes downhill in energy, so it ends at the stable equilibrium past the
+    snap; the crack history is that of a quasi-static step (updated once, on acceptance). ``tau0``: the first
+    pseudo-step, small enough that the mass term dominates the stiffest element (rho h^2 / mu)."""
+
+    def __init__(self, u: dolfinx.fem.Function, energy, mass, bcs, tau0: float, work=None,
+                 solver_options: dict | None = None, max_steps: int = 200, **kw):
+        V = u.function_space
+        self.u, self.tau0, self.max_steps = u, tau0, max_steps
+        self.u_k = dolfinx.fem.Function(V)
+        self.inv_tau = dolfinx.fem.Constant(V.mesh, 1.0)
+        v = ufl.TestFunction(V)
+        F = self.inv_tau * mass(u - self.u_k, v) + ufl.derivative(energy(u), u, v)
+        if work is not None and (extra := work(u, v)) is not None:
+            F = F + extra
+        self.solver = NonlinearSolver(F, ufl.derivative(F, u, ufl.TrialFunction(V)), u, bcs, solver_options, **kw)
+        self.steps = 0  # pseudo-steps taken, over the run
+
+    def solve(self, static: NonlinearSolver) -> SolveStats:
+        """Flow from the current ``u`` to an equilibrium that ``static`` (the quasi-static step's solver) confirms;
+        raises :class:`SolverError` if none is reached within ``max_steps`` pseudo-steps or tau below 1e-6 tau0."""
+        tau, its, kry, wait, since = self.tau0, 0, 0, 1, 0
+        self.u_k.x.array[:] = self.u.x.array
+        for _ in range(self.max_steps):
+            self.inv_tau.value = 1.0 / tau
+            try:
+                st = self.solver.solve()
+            except SolverError as err:
+                its += err.iterations
+                self.u.x.array[:] = self.u_k.x.array
+                tau *= 0.25
+                if tau < 1e-6 * self.tau0:
+                    raise SolverError(f"relaxation stalled (tau {tau:.3g} s^2)", its, err.residual) from err
+                continue
+            its, kry, since = its + st.newton, kry + st.krylov, since + 1
+            self.steps += 1
+            self.u_k.x.array[:] = self.u.x.array
+            if st.newton <= 5:
+                tau *= 4.0
+            if since >= wait:
+                try:
+                    st = static.solve()
+                    return SolveStats(its + st.newton, kry + st.krylov, st.residual, st.reason)
+                except SolverError as err:
+                    its += err.iterations
+                    self.u.x.array[:] = self.u_k.x.array
+                    wait, since = min(2 * wait, 16), 0
+        raise SolverError(f"relaxation reached no equilibrium in {self.max_steps} pseudo-steps", its, float("nan"))
+
+
+class QuasiStaticWithSnaps(Stepper):
+    """Drives a :class:`QuasiStatic` and a :class:`GeneralizedAlpha` stepper built on the same displacement ``u``.
+    ``u_report`` holds the displacement where the last accepted step balances (the end of a quasi-static step, the
+    alpha-level of a dynamic one); ``dynamic`` says which kind of step that was, ``snaps`` counts the switches to
+    dynamics and ``relaxed_kinetic`` sums the kinetic energy removed on the returns."""
+
+    def __init__(self, static: QuasiStatic, dynamic: GeneralizedAlpha, relaxation: Relaxation | None = None):
+        self.qs, self.ga, self.relax = static, dynamic, relaxation
+        self.u = static.u
+        self.u_report = dolfinx.fem.Function(self.u.function_space, name="displacement_balanced")
+        self.dynamic = False  # the mode of the last accepted step
+        self.kind = "static"  # the last accepted step: static, relaxed (a snap solved by relaxation) or dynamic
+        self.snaps = 0
+        self.relaxed_kinetic = 0.0
+        self._attempt = "static"
+        self._wait, self._since = 1, 0
+        self._lost_at = None  # start time of the step quasi-static could not take: its retries are dynamic
+        self._rest()
+
+    @property
+    def af(self) -> float:
+        """Where in the last accepted step the balance holds (0: its end)."""
+        return self.ga.af if self.dynamic else 0.0
+
+    def _rest(self) -> None:
+        """The dynamic stepper's state = the current equilibrium, at rest (M a = -dPi = 0)."""
+        self.ga.u_n.x.array[:] = self.u.x.array
+        self.ga.v_n.x.array[:] = 0.0
+        self.ga.a_n.x.array[:] = 0.0
+
+    def _kinetic(self) -> float:
+        comm = self.u.function_space.mesh.comm
+        return comm.allreduce(dolfinx.fem.assemble_scalar(self.ga.kinetic_form), op=MPI.SUM)
+
+    def save(self):
+        self.qs.save()
+        self.ga.save()
+
+    def restore(self):
+        self.qs.restore()
+        self.ga.restore()
+
+    def predict(self, t, dt):
+        if self.dynamic:
+            self._attempt = "static" if self._since >= self._wait else "dynamic"
+        else:
+            self._attempt = "dynamic" if self._lost_at == t else "static"
+        (self.qs if self._attempt == "static" else self.ga).predict(t, dt)
+
+    def solve(self, t, dt):
+        if self._attempt == "dynamic":
+            return self.ga.solve(t, dt)
+        try:
+            return self.qs.solve(t, dt)
+        except (SolverError, FloatingPointError) as err:
+            failed = getattr(err, "iterations", 0)
+        self.qs.restore()
+        if self.relax is not None:  # the snap as a static step solved by relaxation from the last equilibrium
+            stats = self.relax.solve(self.qs.solver)
+            self.snaps += 1
+            stats.newton += failed
+            self._attempt = "relaxed"
+            return stats
+        if self.dynamic:  # still snapping: wait longer before the next attempt
+            self._wait, self._since = min(2 * self._wait, MAX_WAIT), 0
+        else:  # equilibrium lost: this step (and its retries, if it is cut back) is dynamic, from rest
+            self._rest()
+            self.ga.save()
+            self.snaps += 1
+            self._wait, self._since, self._lost_at = 1, 0, t
+        self._attempt = "dynamic"
+        self.ga.predict(t, dt)
+        stats = self.ga.solve(t, dt)
+        stats.newton += failed
+        return stats
+
+    def accept(self, t, dt):
+        if self._attempt in ("static", "relaxed"):
+            if self.dynamic:
+                self.relaxed_kinetic += self._kinetic()
+            self.qs.accept(t, dt)
+            self._rest()
+            self.ga.u_alpha_out.x.array[:] = self.u.x.array
+            self.u_report.x.array[:] = self.u.x.array
+            self.dynamic, self.kind = False, self._attempt
+        else:
+            self.ga.accept(t, dt)
+            self.qs.step_prev = None  # the next quasi-static attempt starts from the state, not an extrapolation
+            self.u_report.x.array[:] = self.ga.u_alpha_out.x.array
+            self.dynamic, self.kind = True, "dynamic"
+            self._since += 1
