@@ -10,7 +10,8 @@ mJ of the modelled part, summed) — it is what the real skin would ring away ov
 
 Returning costs a failed quasi-static solve when the snap is still going on, so it is tried after 1, 2, 4, ...
 dynamic steps (at most every ``MAX_WAIT`` steps). Abaqus offers the same pairing as a dynamic procedure with
-"application = quasi-static"; here the dynamics runs only through the snaps.
+"application = quasi-static"; here the dynamics runs only through the snaps. The alternative to inertia is
+:class:`Relaxation`, an overdamped pseudo-time flow to the equilibrium past the snap (no physical time passes).
 """
 
 from __future__ import annotations
@@ -38,9 +39,9 @@ class Relaxation:
     pseudo-step, small enough that the mass term dominates the stiffest element (rho h^2 / mu)."""
 
     def __init__(self, u: dolfinx.fem.Function, energy, mass, bcs, tau0: float, work=None,
-                 solver_options: dict | None = None, max_steps: int = 200, **kw):
+                 solver_options: dict | None = None, max_steps: int = 200, log=None, **kw):
         V = u.function_space
-        self.u, self.tau0, self.max_steps = u, tau0, max_steps
+        self.u, self.tau0, self.max_steps, self.log = u, tau0, max_steps, log
         self.u_k = dolfinx.fem.Function(V)
         self.inv_tau = dolfinx.fem.Constant(V.mesh, 1.0)
         v = ufl.TestFunction(V)
@@ -48,12 +49,11 @@ class Relaxation:
         if work is not None and (extra := work(u, v)) is not None:
             F = F + extra
         self.solver = NonlinearSolver(F, ufl.derivative(F, u, ufl.TrialFunction(V)), u, bcs, solver_options, **kw)
-        self.steps = 0  # pseudo-steps taken, over the run
 
     def solve(self, static: NonlinearSolver) -> SolveStats:
         """Flow from the current ``u`` to an equilibrium that ``static`` (the quasi-static step's solver) confirms;
         raises :class:`SolverError` if none is reached within ``max_steps`` pseudo-steps or tau below 1e-6 tau0."""
-        tau, its, kry, wait, since = self.tau0, 0, 0, 1, 0
+        tau, its, kry, wait, since, taken = self.tau0, 0, 0, 1, 0, 0
         self.u_k.x.array[:] = self.u.x.array
         for _ in range(self.max_steps):
             self.inv_tau.value = 1.0 / tau
@@ -64,26 +64,35 @@ class Relaxation:
                 self.u.x.array[:] = self.u_k.x.array
                 tau *= 0.25
                 if tau < 1e-6 * self.tau0:
+                    self._say(f"relaxation stalled after {taken} pseudo-steps (tau {tau:.3g} s^2)")
                     raise SolverError(f"relaxation stalled (tau {tau:.3g} s^2)", its, err.residual) from err
                 continue
             its, kry, since = its + st.newton, kry + st.krylov, since + 1
-            self.steps += 1
+            taken += 1
             self.u_k.x.array[:] = self.u.x.array
             if st.newton <= 5:
                 tau *= 4.0
             if since >= wait:
                 try:
                     st = static.solve()
+                    self._say(f"relaxation across a snap: {taken} pseudo-steps, {its + st.newton} Newton "
+                              f"iterations, tau {self.tau0:.3g} -> {tau:.3g} s^2")
                     return SolveStats(its + st.newton, kry + st.krylov, st.residual, st.reason)
                 except SolverError as err:
                     its += err.iterations
                     self.u.x.array[:] = self.u_k.x.array
                     wait, since = min(2 * wait, 16), 0
-        raise SolverError(f"relaxation reached no equilibrium in {self.max_steps} pseudo-steps", its, float("nan"))
+        self._say(f"relaxation reached no equilibrium in {self.max_steps} attempts (tau {tau:.3g} s^2)")
+        raise SolverError(f"relaxation reached no equilibrium in {self.max_steps} attempts", its, float("nan"))
+
+    def _say(self, msg: str) -> None:
+        if self.log is not None:
+            self.log("    " + msg)
 
 
 class QuasiStaticWithSnaps(Stepper):
-    """Drives a :class:`QuasiStatic` and a :class:`GeneralizedAlpha` stepper built on the same displacement ``u``.
+    """Drives a :class:`QuasiStatic` and a :class:`GeneralizedAlpha` stepper built on the same displacement ``u``
+    (with a :class:`Relaxation`, the step quasi-static cannot take is solved by it instead of by dynamics).
     ``u_report`` holds the displacement where the last accepted step balances (the end of a quasi-static step, the
     alpha-level of a dynamic one); ``dynamic`` says which kind of step that was, ``snaps`` counts the switches to
     dynamics and ``relaxed_kinetic`` sums the kinetic energy removed on the returns."""

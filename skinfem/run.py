@@ -148,7 +148,7 @@ def time_control(scene) -> TimeControl:
                        easy_iterations=s.easy_iterations, output_times=outs)
 
 
-def _steppers(scene, problem, analysis: str):
+def _steppers(scene, problem, analysis: str, say=None):
     """(stepper, skin stepper, displacement where forces balance) for the scene's analysis and drive."""
     sv, motion = scene.solver, scene.motion
     kw = dict(solver_options=dict(sv.petsc_options), rtol=sv.rtol, atol=sv.atol, max_it=sv.max_iterations,
@@ -167,7 +167,7 @@ def _steppers(scene, problem, analysis: str):
             layers = scene.skin.layers
             rho, mu = min(x.density_t_per_mm3 for x in layers), max(x.shear_modulus for x in layers)
             tau0 = rho * scene.mesh.h_path**2 / mu
-            relax = Relaxation(problem.u, problem.energy, problem.mass, problem.bcs, tau0,
+            relax = Relaxation(problem.u, problem.energy, problem.mass, problem.bcs, tau0, log=say,
                                **{k: v for k, v in kw.items() if k != "history"})
         stepper = QuasiStaticWithSnaps(static, skin, relax)
         return stepper, skin, stepper.u_report
@@ -197,7 +197,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     dofs = problem.V.dofmap.index_map.size_global * problem.V.dofmap.index_map_bs
     sv, motion = scene.solver, scene.motion
     analysis = regime.analysis
-    stepper, skin, w = _steppers(scene, problem, analysis)
+    stepper, skin, w = _steppers(scene, problem, analysis, say)
     impact = stepper if isinstance(stepper, NeedleImpact) else None
     hybrid = stepper if isinstance(stepper, QuasiStaticWithSnaps) else None
     monitor = Monitor(problem, w)

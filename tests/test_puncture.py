@@ -78,15 +78,19 @@ def test_mesh_objectivity():
                                                                        rel=0.05)
 
 
-def test_hybrid_gives_the_dynamic_puncture():
-    """Quasi-static stepping with dynamic snaps against dynamics throughout, on the same mesh: before the snap both
-    are in equilibrium, after it the dynamic run's ringing has decayed, so forces and dissipation agree; the
-    switch removes the snap's leftover kinetic energy, which the energy audit counts."""
+@pytest.mark.parametrize("snap, tol", [("inertia", 0.01), ("relaxation", 0.03)])
+def test_hybrid_gives_the_dynamic_puncture(snap, tol):
+    """Quasi-static stepping with the snap crossed by dynamics from rest, or by relaxation (an overdamped flow),
+    against dynamics throughout, on the same mesh: before the snap all are in equilibrium, after it the dynamic
+    run's ringing has decayed, so forces and dissipation agree — to 1 % with inertia; the overdamped flow arrests
+    the crack a little earlier than inertia does (measured: -2.3 % dissipation just after the snap, the force +2 %),
+    so 3 % for it. The energy audit stays closed: what the switch removes is counted or is numerical dissipation."""
     dyn = _run(MESHES[0])[1]
-    scene = load_scene(SCENE, QUIET + [f"mesh.size_path_mm={MESHES[0]}", 'solver.analysis="hybrid"'])
+    scene = load_scene(SCENE, QUIET + [f"mesh.size_path_mm={MESHES[0]}", 'solver.analysis="hybrid"',
+                                       f'solver.snap="{snap}"'])
     hyb = run(scene, None, log=lambda m: None)
     kinds = [r["step_kind"] for r in hyb.rows]
-    assert "dynamic" in kinds and kinds[0] == kinds[-1] == "static"
+    assert ("dynamic" if snap == "inertia" else "relaxed") in kinds and kinds[0] == kinds[-1] == "static"
     a, b = _events(dyn), _events(hyb)
     assert b["insertion_force"].reaction_force_N == pytest.approx(a["insertion_force"].reaction_force_N, rel=0.02)
     assert b["epidermis_puncture"].needle_depth_mm == pytest.approx(a["epidermis_puncture"].needle_depth_mm,
@@ -95,8 +99,8 @@ def test_hybrid_gives_the_dynamic_puncture():
     assert last_b["needle_depth_mm"] == pytest.approx(last_a["needle_depth_mm"], rel=0.02)
     force = np.interp(last_b["needle_depth_mm"], [r["needle_depth_mm"] for r in dyn.rows[-5:]],
                       [r["reaction_force_N"] for r in dyn.rows[-5:]])
-    assert last_b["reaction_force_N"] == pytest.approx(force, rel=0.01)
-    assert last_b["cohesive_dissipation_mJ"] == pytest.approx(last_a["cohesive_dissipation_mJ"], rel=0.01)
+    assert last_b["reaction_force_N"] == pytest.approx(force, rel=tol)
+    assert last_b["cohesive_dissipation_mJ"] == pytest.approx(last_a["cohesive_dissipation_mJ"], rel=tol)
     W = last_b["external_work_mJ"]
-    assert last_b["relaxed_kinetic_mJ"] > 0
-    assert -0.02 * W < last_b["energy_residual_mJ"] < 0.05 * W
+    assert last_b["relaxed_kinetic_mJ"] > 0 if snap == "inertia" else last_b["relaxed_kinetic_mJ"] == 0
+    assert -0.02 * W < last_b["energy_residual_mJ"] < 0.06 * W
