@@ -4,15 +4,13 @@ the crack line, generalized-alpha dynamics at 0.36 mm/s), on coarse meshes so th
 Physics checked: the epidermis splits (the crack runs through the layer) with a force drop, the dermis does not
 crack with the paper's law (its strength is 32 x the dermis shear modulus), the energy balance closes up to the
 insertion force (work = strain + contact + cohesive energy), the cohesive dissipation is at least Gc x the
-traction-free crack area, and the insertion force and puncture travel are mesh-objective (< 5 % between two meshes).
-The hybrid analysis (quasi-static steps, dynamic ones only through the snap) gives the dynamic run's puncture."""
+traction-free crack area, and the insertion force and puncture travel are mesh-objective (< 5 % between two meshes)."""
 
 from __future__ import annotations
 
 import functools
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from skinfem.run import run
@@ -76,31 +74,3 @@ def test_mesh_objectivity():
         assert b.needle_depth_mm == pytest.approx(a.needle_depth_mm, rel=0.05), name
     assert out[1]["insertion_force"].reaction_force_N == pytest.approx(out[0]["insertion_force"].reaction_force_N,
                                                                        rel=0.05)
-
-
-@pytest.mark.parametrize("snap, tol", [("inertia", 0.01), ("relaxation", 0.03)])
-def test_hybrid_gives_the_dynamic_puncture(snap, tol):
-    """Quasi-static stepping with the snap crossed by dynamics from rest, or by relaxation (an overdamped flow),
-    against dynamics throughout, on the same mesh: before the snap all are in equilibrium, after it the dynamic
-    run's ringing has decayed, so forces and dissipation agree — to 1 % with inertia; the overdamped flow arrests
-    the crack a little earlier than inertia does (measured: -2.3 % dissipation just after the snap, the force +2 %),
-    so 3 % for it. The energy audit stays closed: what the switch removes is counted or is numerical dissipation."""
-    dyn = _run(MESHES[0])[1]
-    scene = load_scene(SCENE, QUIET + [f"mesh.size_path_mm={MESHES[0]}", 'solver.analysis="hybrid"',
-                                       f'solver.snap="{snap}"'])
-    hyb = run(scene, None, log=lambda m: None)
-    kinds = [r["step_kind"] for r in hyb.rows]
-    assert ("dynamic" if snap == "inertia" else "relaxed") in kinds and kinds[0] == kinds[-1] == "static"
-    a, b = _events(dyn), _events(hyb)
-    assert b["insertion_force"].reaction_force_N == pytest.approx(a["insertion_force"].reaction_force_N, rel=0.02)
-    assert b["epidermis_puncture"].needle_depth_mm == pytest.approx(a["epidermis_puncture"].needle_depth_mm,
-                                                                    rel=0.05)
-    last_a, last_b = dyn.rows[-1], hyb.rows[-1]
-    assert last_b["needle_depth_mm"] == pytest.approx(last_a["needle_depth_mm"], rel=0.02)
-    force = np.interp(last_b["needle_depth_mm"], [r["needle_depth_mm"] for r in dyn.rows[-5:]],
-                      [r["reaction_force_N"] for r in dyn.rows[-5:]])
-    assert last_b["reaction_force_N"] == pytest.approx(force, rel=tol)
-    assert last_b["cohesive_dissipation_mJ"] == pytest.approx(last_a["cohesive_dissipation_mJ"], rel=tol)
-    W = last_b["external_work_mJ"]
-    assert last_b["relaxed_kinetic_mJ"] > 0 if snap == "inertia" else last_b["relaxed_kinetic_mJ"] == 0
-    assert -0.02 * W < last_b["energy_residual_mJ"] < 0.06 * W

@@ -1,0 +1,55 @@
+"""The hybrid analysis (quasi-static steps; a snap crossed by dynamics from rest, or by an overdamped relaxation)
+against dynamics throughout, on the plane-strain puncture (the same mesh, past the snap to 200 um).
+
+Before the snap all three are in equilibrium; after it the dynamic run's ringing has decayed, so the insertion
+force, the puncture travel, the force at the end and the cohesive dissipation must agree. How closely is measured,
+not assumed: where the crack arrests after an unstable snap depends on the path through it (inertia overshoots, a
+return to static steps or an overdamped flow stops it earlier): 2.6 % (inertia) and 4.7 % (relaxation) in the force
+just after the snap (165 um), 0.4 % / 0.7 % by 200 um, dissipation within 0.5 % (2026-12-13). Hence 2 % and 1 %."""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from skinfem.run import run
+from skinfem.scene import load_scene
+
+SCENE = Path(__file__).resolve().parent.parent / "demos" / "puncture_plane_strain.toml"
+COMMON = ["output.xdmf=false", "output.render=false", "output.plots=false", "motion.final_depth_mm=0.2",
+          "mesh.size_path_mm=0.008"]
+
+
+@functools.cache
+def _run(analysis: str, snap: str = "inertia"):
+    scene = load_scene(SCENE, COMMON + [f'solver.analysis="{analysis}"', f'solver.snap="{snap}"'])
+    return run(scene, None, log=lambda m: None)
+
+
+def _events(result):
+    return {e.name: e for e in result.events}
+
+
+@pytest.mark.parametrize("snap", ["inertia", "relaxation"])
+def test_hybrid_gives_the_dynamic_puncture(snap):
+    dyn, hyb = _run("dynamic"), _run("hybrid", snap)
+    kinds = [r["step_kind"] for r in hyb.rows]
+    crossed = "dynamic" if snap == "inertia" else "relaxed"
+    assert kinds[0] == "static" and crossed in kinds
+    assert "static" in kinds[kinds.index(crossed):]  # back to quasi-static steps after the snap
+    a, b = _events(dyn), _events(hyb)
+    assert b["insertion_force"].reaction_force_N == pytest.approx(a["insertion_force"].reaction_force_N, rel=0.02)
+    assert b["epidermis_puncture"].needle_depth_mm == pytest.approx(a["epidermis_puncture"].needle_depth_mm,
+                                                                    rel=0.05)
+    last_a, last_b = dyn.rows[-1], hyb.rows[-1]
+    tail = dyn.rows[-4:]  # settled (kinetic energy ~1e-11 mJ/mm) and monotone in depth
+    force = np.interp(last_b["needle_depth_mm"], [r["needle_depth_mm"] for r in tail],
+                      [r["reaction_force_N"] for r in tail])
+    assert last_b["reaction_force_N"] == pytest.approx(force, rel=0.02)
+    assert last_b["cohesive_dissipation_mJ"] == pytest.approx(last_a["cohesive_dissipation_mJ"], rel=0.01)
+    W = last_b["external_work_mJ"]
+    assert (last_b["relaxed_kinetic_mJ"] > 0) if snap == "inertia" else (last_b["relaxed_kinetic_mJ"] == 0)
+    assert -0.02 * W < last_b["energy_residual_mJ"] < 0.06 * W  # numerical dissipation, never a gain
