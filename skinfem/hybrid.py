@@ -17,11 +17,10 @@ dynamic steps (at most every ``MAX_WAIT`` steps). Abaqus offers the same pairing
 from __future__ import annotations
 
 import dolfinx
-from mpi4py import MPI
-
 import ufl
 
 from .newmark import GeneralizedAlpha
+from .problem import assemble_scalar
 from .quasistatic import QuasiStatic
 from .solver import NonlinearSolver, SolveStats, SolverError
 from .stepping import Stepper
@@ -94,14 +93,13 @@ class QuasiStaticWithSnaps(Stepper):
     """Drives a :class:`QuasiStatic` and a :class:`GeneralizedAlpha` stepper built on the same displacement ``u``
     (with a :class:`Relaxation`, the step quasi-static cannot take is solved by it instead of by dynamics).
     ``u_report`` holds the displacement where the last accepted step balances (the end of a quasi-static step, the
-    alpha-level of a dynamic one); ``dynamic`` says which kind of step that was, ``snaps`` counts the switches to
-    dynamics and ``relaxed_kinetic`` sums the kinetic energy removed on the returns."""
+    alpha-level of a dynamic one); ``kind`` says which kind of step that was, ``snaps`` counts the steps
+    quasi-static Newton could not take and ``relaxed_kinetic`` sums the kinetic energy removed on the returns."""
 
     def __init__(self, static: QuasiStatic, dynamic: GeneralizedAlpha, relaxation: Relaxation | None = None):
         self.qs, self.ga, self.relax = static, dynamic, relaxation
         self.u = static.u
         self.u_report = dolfinx.fem.Function(self.u.function_space, name="displacement_balanced")
-        self.dynamic = False  # the mode of the last accepted step
         self.kind = "static"  # the last accepted step: static, relaxed (a snap solved by relaxation) or dynamic
         self.snaps = 0
         self.relaxed_kinetic = 0.0
@@ -109,6 +107,10 @@ class QuasiStaticWithSnaps(Stepper):
         self._wait, self._since = 1, 0
         self._lost_at = None  # start time of the step quasi-static could not take: its retries are dynamic
         self._rest()
+
+    @property
+    def dynamic(self) -> bool:
+        return self.kind == "dynamic"
 
     @property
     def af(self) -> float:
@@ -120,10 +122,6 @@ class QuasiStaticWithSnaps(Stepper):
         self.ga.u_n.x.array[:] = self.u.x.array
         self.ga.v_n.x.array[:] = 0.0
         self.ga.a_n.x.array[:] = 0.0
-
-    def _kinetic(self) -> float:
-        comm = self.u.function_space.mesh.comm
-        return comm.allreduce(dolfinx.fem.assemble_scalar(self.ga.kinetic_form), op=MPI.SUM)
 
     def save(self):
         self.qs.save()
@@ -170,15 +168,14 @@ class QuasiStaticWithSnaps(Stepper):
     def accept(self, t, dt):
         if self._attempt in ("static", "relaxed"):
             if self.dynamic:
-                self.relaxed_kinetic += self._kinetic()
+                self.relaxed_kinetic += assemble_scalar(self.ga.kinetic_form)
             self.qs.accept(t, dt)
             self._rest()
-            self.ga.u_alpha_out.x.array[:] = self.u.x.array
             self.u_report.x.array[:] = self.u.x.array
-            self.dynamic, self.kind = False, self._attempt
+            self.kind = self._attempt
         else:
             self.ga.accept(t, dt)
             self.qs.step_prev = None  # the next quasi-static attempt starts from the state, not an extrapolation
             self.u_report.x.array[:] = self.ga.u_alpha_out.x.array
-            self.dynamic, self.kind = True, "dynamic"
+            self.kind = "dynamic"
             self._since += 1

@@ -259,7 +259,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
         crack = f"  cracked to {row['crack_through_mm'] * 1e3:6.1f} um" if problem.cracks else ""
         say(f"  step {info.step:4d}  t = {info.time:.5g} s  depth = {row['needle_depth_mm'] * 1e3:7.2f} um  "
             f"F = {row['reaction_force_N'] * 1e3:9.4f} mN{crack}  Newton {info.newton}  cutbacks {info.cutbacks}"
-            f"{'  dynamic' if hybrid and hybrid.dynamic else ''}")
+            f"{'  ' + hybrid.kind if hybrid and hybrid.kind != 'static' else ''}")
         ext["W_max"] = max(ext.get("W_max", 0.0), abs(ext["W"]))
         check_state(row, scene, bool(problem.visco), info, ext["W_max"])
         if impact is not None:
@@ -301,7 +301,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
                        f"{(problem.travel - scene.needle.initial_gap_mm) * 1e3:.2f} um): "
                        f"{failure}{where}", result) from failure
     ended = f" ({result.stop_reason})" if result.stop_reason else ""
-    snaps = f", {hybrid.snaps} switches to dynamics" if hybrid else ""
+    snaps = f", {hybrid.snaps} steps quasi-static Newton could not take" if hybrid else ""
     say(f"skinfem: done{ended}, {len(rows)} steps, {totals['newton']} Newton iterations, {totals['cutbacks']} "
         f"cutbacks{snaps}, {result.wall:.1f} s")
     return result
