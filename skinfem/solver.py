@@ -3,7 +3,7 @@
 Each instance has its own options prefix; its options are put in PETSc's database only for ``setFromOptions`` and
 then removed. A residual that is not finite (det F <= 0 gives NaN in the energy) is reported to SNES as a domain
 error, so that the backtracking line search shortens the step. Divergence raises :class:`SolverError` naming PETSc's
-reason.
+reason and the node where the residual of the last iterate is largest (where the trouble is).
 """
 
 from __future__ import annotations
@@ -51,12 +51,28 @@ def rigid_body_modes(V, template: PETSc.Vec) -> PETSc.NullSpace:
     return PETSc.NullSpace().create(vectors=modes)
 
 
-class SolverError(RuntimeError):
-    """A nonlinear solve that did not converge; ``reason`` is PETSc's SNESConvergedReason name."""
+@dataclass
+class Worst:
+    """The node where the residual of a failed solve is largest: its reference and current positions (mm) and the
+    norm of its nodal residual (non-finite where an element inverted)."""
 
-    def __init__(self, reason: str, iterations: int, residual: float):
-        super().__init__(f"SNES diverged: {reason} after {iterations} Newton iterations (|F| = {residual:.3e})")
-        self.reason, self.iterations, self.residual = reason, iterations, residual
+    residual: float
+    reference: np.ndarray
+    current: np.ndarray
+
+    def __str__(self) -> str:
+        um = lambda p: "(" + ", ".join(f"{1e3 * c:.1f}" for c in p) + ") um"  # noqa: E731
+        return f"largest nodal residual {self.residual:.3e} at {um(self.reference)}, now at {um(self.current)}"
+
+
+class SolverError(RuntimeError):
+    """A nonlinear solve that did not converge; ``reason`` is PETSc's SNESConvergedReason name, ``worst`` (if
+    known) the node where the residual of the last iterate is largest."""
+
+    def __init__(self, reason: str, iterations: int, residual: float, worst: Worst | None = None):
+        where = f"; {worst}" if worst is not None else ""
+        super().__init__(f"SNES diverged: {reason} after {iterations} Newton iterations (|F| = {residual:.3e}){where}")
+        self.reason, self.iterations, self.residual, self.worst = reason, iterations, residual, worst
 
     @property
     def at_start(self) -> bool:
@@ -104,6 +120,11 @@ class NonlinearSolver:
             opts.delValue(self.prefix + k)
 
     def _residual(self, snes, x, b):
+        if self._assemble_residual(x, b):
+            snes_set_function_domain_error(snes)
+
+    def _assemble_residual(self, x, b) -> bool:
+        """b = F(x) with the Dirichlet rows x - g; True (on every rank) if F is not finite somewhere."""
         x.copy(self.u.x.petsc_vec)
         self.u.x.scatter_forward()
         with b.localForm() as bl:
@@ -114,8 +135,7 @@ class NonlinearSolver:
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         dolfinx.fem.petsc.set_bc(b, self.bcs, x, -1.0)
         bad = not np.all(np.isfinite(b.array_r))
-        if self.u.function_space.mesh.comm.allreduce(bad):
-            snes_set_function_domain_error(snes)
+        return bool(self.u.function_space.mesh.comm.allreduce(bad))
 
     def _jacobian(self, snes, x, A, P):
         A.zeroEntries()
@@ -145,8 +165,22 @@ class NonlinearSolver:
         self.u.x.scatter_forward()
         name = _REASONS.get(reason, str(reason))
         if reason <= 0 or not np.isfinite(res):
-            raise SolverError(name, its, res)
+            raise SolverError(name, its, res, self._worst())
         return SolveStats(its, self.snes.getLinearSolveIterations(), res, name)
+
+    def _worst(self) -> Worst:
+        """Where the residual of the current iterate is largest (over all ranks)."""
+        self._assemble_residual(self.x, self.b)
+        V = self.u.function_space
+        bs, n = V.dofmap.index_map_bs, V.dofmap.index_map.size_local
+        r = np.linalg.norm(np.nan_to_num(self.b.array_r.reshape(-1, bs)[:n], nan=np.inf), axis=1)
+        i = int(np.argmax(r)) if n else -1
+        gdim = V.mesh.geometry.dim
+        X = V.tabulate_dof_coordinates()[i, :gdim] if n else np.zeros(gdim)
+        u = self.u.x.array.reshape(-1, bs)[i, :gdim] if n else np.zeros(gdim)
+        found = V.mesh.comm.allgather((float(r[i]) if n else -1.0, X, X + u))
+        best = max(found, key=lambda f: f[0])
+        return Worst(best[0], best[1], best[2])
 
     def destroy(self) -> None:
         for obj in (self.snes, self.A, self.b, self.x):

@@ -1,5 +1,5 @@
 """The SNES owner: its options leave PETSc's global database, a non-finite residual (det F <= 0) is a domain error,
-and divergence raises SolverError naming PETSc's reason."""
+and divergence raises SolverError naming PETSc's reason and where the residual is largest."""
 
 from __future__ import annotations
 
@@ -59,3 +59,29 @@ def test_iteration_budget_gives_typed_error():
     with pytest.raises(SolverError) as err:
         s.solve()
     assert err.value.reason == "DIVERGED_MAX_IT" and err.value.iterations == 1
+
+
+def test_failure_names_where_the_residual_is_largest():
+    """A block pulled by a load concentrated at the corner (1, 1): Newton given one iteration fails, and the node it
+    names is that corner (mm; the message in um), where the load acts."""
+    u, R, J, bcs = _block(lambda x: np.zeros((2, x.shape[1])))
+    msh = u.function_space.mesh
+    corner = dolfinx.mesh.locate_entities(msh, 0, lambda x: np.isclose(x[0], 1.0) & np.isclose(x[1], 1.0))
+    dofs = dolfinx.fem.locate_dofs_topological(u.function_space, 0, corner)
+    s = NonlinearSolver(R, J, u, bcs, max_it=1, rtol=1e-14, atol=1e-14)
+    f = dolfinx.fem.Function(u.function_space)
+    f.x.array.reshape(-1, 2)[dofs, 0] = -5.0
+    base = s._assemble_residual
+
+    def loaded(x, b):
+        bad = base(x, b)
+        with b.localForm() as bl, f.x.petsc_vec.localForm() as fl:
+            bl.axpy(1.0, fl)
+        return bad
+    s._assemble_residual = loaded
+    with pytest.raises(SolverError) as err:
+        s.solve()
+    w = err.value.worst
+    assert w is not None and np.allclose(w.reference, [1.0, 1.0])
+    assert np.allclose(w.current, w.reference + u.x.array.reshape(-1, 2)[dofs[0]])  # where Newton left it
+    assert "(1000.0, 1000.0) um" in str(err.value)
