@@ -3,7 +3,8 @@
 2D (axisymmetric r-z, plane strain x-z): the rectangle [0, R] x [-H, 0]. 3D: the quarter (x, y >= 0) or half
 (y >= 0) cylinder of radius R, z in [-H, 0]. The top surface is z = 0; the needle path is the axis x = y = 0.
 Sizes: ``h_path`` within ``fine_radius`` of the path (from the top down to just below the deepest tip position),
-growing linearly with distance to ``h_far``.
+growing linearly with distance to ``h_far``; optionally ``h_tip`` in the tip zone (a cylinder on the axis from the top
+surface down), growing back to ``h_path`` at the same rate.
 
 Cell tags: 10*(i+1) for layer i outside the cohesive cylinder, 10*(i+1)+1 inside it. Facet tags: :data:`FACETS`.
 """
@@ -153,13 +154,15 @@ def _geometry(scene) -> None:
 
     h, hf, grow, fine = m.h_path, m.h_far, m.growth, scene.mesh.fine_radius_mm
     depth = _path_depth(scene)
+    ht, rt, dt = m.h_tip, m.tip_zone_radius_mm, m.tip_zone_depth_mm
 
     def size(_dim, _tag, x, y, z, _lc):
-        if dim == 2:
-            d = math.hypot(x, max(0.0, -y - depth))
-        else:
-            d = math.sqrt(x * x + y * y + max(0.0, -z - depth) ** 2)
-        return min(hf, h + grow * max(0.0, d - fine))
+        r, down = (abs(x), -y) if dim == 2 else (math.hypot(x, y), -z)
+        d = math.hypot(r, max(0.0, down - depth))
+        lc = min(hf, h + grow * max(0.0, d - fine))
+        if ht < h:
+            lc = min(lc, ht + grow * math.hypot(max(0.0, r - rt), max(0.0, down - dt)))
+        return lc
 
     gmsh.model.mesh.setSizeCallback(size)
     for opt in ("Mesh.MeshSizeFromPoints", "Mesh.MeshSizeExtendFromBoundary", "Mesh.MeshSizeFromCurvature"):

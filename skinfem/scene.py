@@ -294,13 +294,19 @@ class Contact(_Strict):
 class Mesh(_Strict):
     """gmsh mesh controls. Size ``size_path_mm`` within ``fine_radius_mm`` of the needle path (the axis from the top
     surface down to the final depth), growing by ``growth`` mm per mm of distance up to ``size_far_mm``.
-    ``refine`` divides both sizes (the one refinement knob). ``degree``: Lagrange degree of the displacement.
+    ``size_tip_mm`` (optional, <= size_path_mm) refines the zone the tip crosses first: within
+    ``tip_zone_radius_mm`` of the axis, from the top surface down to ``tip_zone_depth_mm``, growing back to the path
+    size at the same rate. ``refine`` divides every size (the one refinement knob). ``degree``: Lagrange degree of
+    the displacement.
     ``volumetric_integration = "reduced"`` integrates the volumetric energy with a rule of degree 2(k-1) against the
     isochoric part's 2k (selective reduced integration, against volumetric locking at kappa = 20 mu)."""
 
     size_path_mm: float = Field(default=0.004, gt=0.0)
     size_far_mm: float = Field(default=0.06, gt=0.0)
     fine_radius_mm: float = Field(default=0.05, gt=0.0)
+    size_tip_mm: float | None = Field(default=None, gt=0.0)
+    tip_zone_radius_mm: float = Field(default=0.03, gt=0.0)
+    tip_zone_depth_mm: float = Field(default=0.12, gt=0.0)
     growth: float = Field(default=0.3, gt=0.0, le=5.0)
     refine: float = Field(default=1.0, ge=0.125, le=16.0)
     degree: int = Field(default=2, ge=1, le=3)
@@ -309,6 +315,11 @@ class Mesh(_Strict):
     @property
     def h_path(self) -> float:
         return self.size_path_mm / self.refine
+
+    @property
+    def h_tip(self) -> float:
+        """Size in the tip zone (mm); the path size when no tip zone is set."""
+        return self.h_path if self.size_tip_mm is None else self.size_tip_mm / self.refine
 
     @property
     def h_far(self) -> float:
@@ -380,9 +391,12 @@ class Scene(_Strict):
         if mesh.h_path > needle.tip_radius_mm:
             raise ValueError(f"mesh: size at the path {mesh.h_path:.4g} mm (size_path_mm/refine) must be <= "
                              f"needle.tip_radius_mm = {needle.tip_radius_mm} to resolve the tip")
-        if mesh.h_path < 1e-4 * skin.radius_mm:
-            raise ValueError(f"mesh: size at the path {mesh.h_path:.3g} mm is finer than sensible "
-                             f"(>= {1e-4 * skin.radius_mm:.3g} mm = 1e-4 x skin radius)")
+        if mesh.h_tip > mesh.h_path:
+            raise ValueError(f"mesh.size_tip_mm = {mesh.size_tip_mm} must be <= size_path_mm = {mesh.size_path_mm} "
+                             f"(the tip zone refines the path)")
+        if mesh.h_tip < 1e-4 * skin.radius_mm:
+            raise ValueError(f"mesh: size at the {'tip' if mesh.size_tip_mm else 'path'} {mesh.h_tip:.3g} mm is "
+                             f"finer than sensible (>= {1e-4 * skin.radius_mm:.3g} mm = 1e-4 x skin radius)")
         if min(layer.thickness_mm for layer in skin.layers) < mesh.h_path:
             raise ValueError(f"mesh: size at the path {mesh.h_path:.4g} mm exceeds the thinnest layer")
         if self.cohesive.radius_mm >= skin.radius_mm:

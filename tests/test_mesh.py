@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import dolfinx
+import numpy as np
 import pytest
 import ufl
 from mpi4py import MPI
@@ -55,3 +56,25 @@ def test_tagged_regions_have_the_right_size(kind):
     else:
         assert crack == pytest.approx(0.1, rel=1e-9)  # the axis / symmetry line inside the cohesive region
     assert m.replicas == {"axisymmetric": 1, "plane-strain": 2, "quarter": 4, "half": 2}[kind]
+
+
+def test_tip_zone_is_refined_to_its_size():
+    """The cells near the top of the path have the tip zone's size, those further down the path's."""
+    scene = load_scene(None, ['skin.model="plane-strain"', "mesh.size_path_mm=0.008", "mesh.size_tip_mm=0.002",
+                              "mesh.tip_zone_radius_mm=0.02", "mesh.tip_zone_depth_mm=0.06"])
+    m = build(scene)
+    tdim = m.mesh.topology.dim
+    cells = np.arange(m.mesh.topology.index_map(tdim).size_local, dtype=np.int32)
+    x = dolfinx.mesh.compute_midpoints(m.mesh, tdim, cells)
+    h = m.mesh.h(tdim, cells)  # longest edge
+
+    def median(mask):
+        values = m.mesh.comm.allgather(h[mask])
+        return float(np.median(np.concatenate(values)))
+
+    in_zone = (x[:, 0] < 0.015) & (x[:, 1] > -0.05)
+    on_path = (x[:, 0] < 0.015) & (x[:, 1] < -0.085) & (x[:, 1] > -0.115)
+    assert 0.8 * 0.002 <= median(in_zone) <= 1.4 * 0.002  # gmsh's target is an edge length
+    assert 0.8 * 0.008 <= median(on_path) <= 1.4 * 0.008
+    default = build(load_scene(None, ['skin.model="plane-strain"', "mesh.size_path_mm=0.008"]))
+    assert m.mesh.topology.index_map(tdim).size_global > default.mesh.topology.index_map(tdim).size_global
