@@ -201,6 +201,7 @@ class SymmetryCrack:
         self.nodes = dolfinx.fem.locate_dofs_topological(self.Q, fdim, facet_tags.find(tag))
         self.X = self.Q.tabulate_dof_coordinates()[self.nodes, : msh.geometry.dim]  # reference node positions
         self.z = self.X[:, -1]
+        self.r = np.linalg.norm(self.X[:, :-1], axis=1)  # distance from the needle axis
         nown = self.Q.dofmap.index_map.size_local
         self.owned = self.nodes < nown
         self._mode_one(layer_laws)
@@ -304,3 +305,10 @@ class SymmetryCrack:
         damaged = float(-z[D > 0.0].min()) if np.any(D > 0.0) else 0.0
         return (comm.allreduce(intact, op=MPI.MIN), comm.allreduce(failed, op=MPI.MAX),
                 comm.allreduce(damaged, op=MPI.MAX))
+
+    def reach(self, comm: MPI.Comm) -> float:
+        """Largest distance from the needle axis of a damaged node (mm): how far the crack has spread sideways
+        (0 for the plane-strain crack line; in 3D at most the cohesive radius, which then confines it)."""
+        D = self.damage()[self.owned]
+        r = self.r[self.owned]
+        return comm.allreduce(float(r[D > 0.0].max()) if np.any(D > 0.0) else 0.0, op=MPI.MAX)

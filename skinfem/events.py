@@ -9,6 +9,8 @@
 - ``first_force_drop``: the first step whose force is >= 10 % below the largest force so far;
 - ``dermis_entry``: the first step with the epidermis punctured and the tip below it;
 - ``deepest``: the deepest tip position reached (and its layer).
+- ``crack_at_cohesive_edge`` (3D): the first step whose damage reaches (within an element) the edge of the
+  cohesive region, which from then on confines the crack sideways (the results then depend on ``cohesive.radius_mm``).
 
 Each event is (name, time_s, needle_travel_mm, needle_depth_mm, reaction_force_N, note); missing events are not
 reported (a run that did not puncture says so by omission, and ``summary`` says it in words).
@@ -37,8 +39,9 @@ def _event(name: str, row: dict, note: str = "") -> Event:
     return Event(name, row["time_s"], row["needle_travel_mm"], row["needle_depth_mm"], row["reaction_force_N"], note)
 
 
-def detect(rows: list[dict], top_thickness_mm: float) -> list[Event]:
-    """Events of a history (rows as written to history.csv); ``top_thickness_mm``: the epidermis thickness."""
+def detect(rows: list[dict], top_thickness_mm: float, edge_mm: float | None = None) -> list[Event]:
+    """Events of a history (rows as written to history.csv); ``top_thickness_mm``: the epidermis thickness;
+    ``edge_mm``: distance from the axis at which a 3D crack counts as at its cohesive region's edge (None: none)."""
     if not rows:
         return []
     events = []
@@ -59,6 +62,12 @@ def detect(rows: list[dict], top_thickness_mm: float) -> list[Event]:
         entry = next((r for r in rows[through:] if r["needle_depth_mm"] > top_thickness_mm), None)
         if entry is not None:
             events.append(_event("dermis_entry", entry))
+    if edge_mm is not None:
+        edge = next((r for r in rows if r.get("crack_damaged_radius_mm", 0.0) >= edge_mm), None)
+        if edge is not None:
+            events.append(_event("crack_at_cohesive_edge", edge, f"damage reached r = "
+                                 f"{edge['crack_damaged_radius_mm'] * 1e3:.4g} um, within an element of the cohesive "
+                                 "region's edge: the crack is confined there (cohesive.radius_mm)"))
     deepest = max(rows, key=lambda r: r["needle_depth_mm"])
     events.append(_event("deepest", deepest, f"tip in the {deepest.get('tip_layer', '?')}"))
     return events

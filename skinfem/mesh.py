@@ -152,17 +152,10 @@ def _geometry(scene) -> None:
     for t, ents in fgroups.items():
         gmsh.model.addPhysicalGroup(dim - 1, ents, t)
 
-    h, hf, grow, fine = m.h_path, m.h_far, m.growth, scene.mesh.fine_radius_mm
-    depth = _path_depth(scene)
-    ht, rt, dt = m.h_tip, m.tip_zone_radius_mm, m.tip_zone_depth_mm
+    lc = size_field(scene)
 
     def size(_dim, _tag, x, y, z, _lc):
-        r, down = (abs(x), -y) if dim == 2 else (math.hypot(x, y), -z)
-        d = math.hypot(r, max(0.0, down - depth))
-        lc = min(hf, h + grow * max(0.0, d - fine))
-        if ht < h:
-            lc = min(lc, ht + grow * math.hypot(max(0.0, r - rt), max(0.0, down - dt)))
-        return lc
+        return lc(abs(x), -y) if dim == 2 else lc(math.hypot(x, y), -z)
 
     gmsh.model.mesh.setSizeCallback(size)
     for opt in ("Mesh.MeshSizeFromPoints", "Mesh.MeshSizeExtendFromBoundary", "Mesh.MeshSizeFromCurvature"):
@@ -171,6 +164,22 @@ def _geometry(scene) -> None:
     if dim == 3:
         gmsh.option.setNumber("Mesh.Algorithm3D", 10)
     gmsh.model.mesh.generate(dim)
+
+
+def size_field(scene):
+    """The target element size (mm) at distance ``r`` from the axis and ``down`` below the top surface (mm)."""
+    m = scene.mesh
+    h, hf, grow, fine = m.h_path, m.h_far, m.growth, m.fine_radius_mm
+    depth = _path_depth(scene)
+    ht, rt, dt = m.h_tip, m.tip_zone_radius_mm, m.tip_zone_depth_mm
+
+    def lc(r: float, down: float) -> float:
+        size = min(hf, h + grow * max(0.0, math.hypot(r, max(0.0, down - depth)) - fine))
+        if ht < h:
+            size = min(size, ht + grow * math.hypot(max(0.0, r - rt), max(0.0, down - dt)))
+        return size
+
+    return lc
 
 
 def _inside(lo, hi, vz, Rc, Dc, tol, across) -> bool:

@@ -112,19 +112,21 @@ class Monitor:
 
     def crack(self, w) -> dict[str, float]:
         """Crack extent (mm below the undeformed surface): cracked (past the onset) from the surface down to,
-        deepest failed and deepest damaged node, over every crack plane (0 without cracks); crack area (mm^2):
-        the traction-free part."""
+        deepest failed and deepest damaged node, over every crack plane (0 without cracks); farthest damaged node
+        from the axis (mm); crack area (mm^2): the traction-free part."""
         comm = self.p.model.mesh.comm
         # the crack surface of the whole body: each modelled face is half of its crack plane's (the plane-strain
         # slab and the half model hold a whole crack face: replicas 2; a quarter holds half of each: replicas 4)
         area = 0.5 * self.p.model.replicas * sum(assemble_scalar(f) for f in self.failed)
-        out = dict(crack_area_mm2=area, crack_through_mm=0.0, crack_failed_depth_mm=0.0, crack_damaged_depth_mm=0.0)
+        out = dict(crack_area_mm2=area, crack_through_mm=0.0, crack_failed_depth_mm=0.0, crack_damaged_depth_mm=0.0,
+                   crack_damaged_radius_mm=0.0)
         tol = 0.1 * self.p.scene.mesh.h_path
         for c in self.p.cracks:
             d = c.depths(comm, self.p.pressed(c, w, tol))
             out["crack_through_mm"] = max(out["crack_through_mm"], d[0])
             out["crack_failed_depth_mm"] = max(out["crack_failed_depth_mm"], d[1])
             out["crack_damaged_depth_mm"] = max(out["crack_damaged_depth_mm"], d[2])
+            out["crack_damaged_radius_mm"] = max(out["crack_damaged_radius_mm"], c.reach(comm))
         return out
 
     def support_reaction(self) -> float:
@@ -205,6 +207,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     columns = (["time_s", "balance_time_s", "needle_travel_mm", "needle_depth_mm", "reaction_force_N", "support_reaction_N",
                 "contact_area_mm2", "max_penetration_mm", "tip_layer"] + [f"max_von_mises_MPa_{n}" for n in names]
                + ["min_det_F", "crack_area_mm2", "crack_through_mm", "crack_failed_depth_mm", "crack_damaged_depth_mm",
+                  "crack_damaged_radius_mm",
                   "external_work_mJ", "elastic_energy_mJ", "contact_energy_mJ", "cohesive_stored_mJ",
                   "cohesive_dissipation_mJ", "kinetic_energy_mJ", "damping_dissipation_mJ",
                   "needle_kinetic_energy_mJ", "relaxed_kinetic_mJ", "energy_residual_mJ", "step_kind",
@@ -279,7 +282,10 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
         if fields is not None:
             fields.close()
     rows = history.rows
-    found = puncture_events.detect(rows, scene.skin.layers[0].thickness_mm)
+    # the crack's edge nodes are held by the symmetry condition outside it: within one element counts as reached
+    edge = (scene.cohesive.radius_mm - meshing.size_field(scene)(scene.cohesive.radius_mm, 0.0)
+            if scene.skin.dim == 3 else None)
+    found = puncture_events.detect(rows, scene.skin.layers[0].thickness_mm, edge)
     if problem.cracks and found:  # events.csv and the summary are for runs that can puncture
         if out is not None and comm.rank == 0:
             puncture_events.write(found, out / "events.csv")

@@ -74,3 +74,23 @@ def test_mesh_objectivity():
         assert b.needle_depth_mm == pytest.approx(a.needle_depth_mm, rel=0.05), name
     assert out[1]["insertion_force"].reaction_force_N == pytest.approx(out[0]["insertion_force"].reaction_force_N,
                                                                        rel=0.05)
+
+
+def test_3d_crack_starts_at_the_epidermis_bottom_and_spreads_to_its_strip_edge():
+    """Quarter model, crack on x = 0 (quasi-static, coarse): the damage starts at the bottom of the epidermis (the
+    tension of the layer bending over the soft dermis, as in plane strain), not under the tip, and spreads sideways
+    along the layer's bottom until the cohesive strip's edge holds it: the lateral reach never exceeds the strip's
+    radius and the edge event is reported."""
+    rc, te = 0.05, 0.075
+    scene = load_scene(SCENE.parent / "puncture_quarter.toml", [
+        *QUIET[:-1], "motion.final_depth_mm=0.03", "mesh.size_path_mm=0.01", "mesh.size_far_mm=0.1",
+        "mesh.fine_radius_mm=0.03", 'solver.analysis="quasi-static"', f"cohesive.radius_mm={rc}"])
+    result = run(scene, None, log=lambda m: None)
+    rows = result.rows
+    first = next(r for r in rows if r["crack_damaged_depth_mm"] > 0)
+    assert 0.01 < first["needle_travel_mm"] < 0.025
+    assert 0.8 * te <= first["crack_damaged_depth_mm"] <= te + 1e-9  # at the layer's bottom
+    reach = [r["crack_damaged_radius_mm"] for r in rows]
+    assert max(reach) <= rc + 1e-9 and reach == sorted(reach)  # bounded by the strip; damage does not heal
+    assert max(reach) > 0.5 * rc  # it spread sideways, well beyond the tip's 20 um
+    assert "crack_at_cohesive_edge" in _events(result)
