@@ -154,7 +154,8 @@ class LayerFracture(_Strict):
 
 
 class Cohesive(_Strict):
-    """The cohesive region on the needle axis (a cylinder of ``radius_mm`` x ``depth_mm``, tagged in the mesh) and
+    """The cohesive region on the needle axis (a cylinder of ``radius_mm`` x ``depth_mm``, tagged in the mesh; a
+    radius equal to the skin's makes the whole symmetry plane a crack candidate) and
     the fracture law on its crack faces: bilinear traction-separation, Benzeggagh-Kenane mixed mode, with the
     reference paper's Table 2 as defaults (G in J/m^2 = 1e-3 N/mm).
 
@@ -399,8 +400,9 @@ class Scene(_Strict):
                              f"finer than sensible (>= {1e-4 * skin.radius_mm:.3g} mm = 1e-4 x skin radius)")
         if min(layer.thickness_mm for layer in skin.layers) < mesh.h_path:
             raise ValueError(f"mesh: size at the path {mesh.h_path:.4g} mm exceeds the thinnest layer")
-        if self.cohesive.radius_mm >= skin.radius_mm:
-            raise ValueError(f"cohesive.radius_mm = {self.cohesive.radius_mm} must be < skin.radius_mm")
+        if self.cohesive.radius_mm > skin.radius_mm:
+            raise ValueError(f"cohesive.radius_mm = {self.cohesive.radius_mm} must be <= skin.radius_mm = "
+                             f"{skin.radius_mm} (equal: the whole symmetry plane)")
         if self.cohesive.depth_mm > depth + 1e-12:
             raise ValueError(f"cohesive.depth_mm = {self.cohesive.depth_mm} must be <= skin depth {depth:.4g} mm")
         if self.cohesive.enabled:

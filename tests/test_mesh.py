@@ -78,3 +78,14 @@ def test_tip_zone_is_refined_to_its_size():
     assert 0.8 * 0.008 <= median(on_path) <= 1.4 * 0.008
     default = build(load_scene(None, ['skin.model="plane-strain"', "mesh.size_path_mm=0.008"]))
     assert m.mesh.topology.index_map(tdim).size_global > default.mesh.topology.index_map(tdim).size_global
+
+
+def test_whole_symmetry_plane_as_crack():
+    """cohesive.radius_mm = skin radius: the whole plane x = 0 of the quarter model is crack face, none of it a
+    plain symmetry face, and there is no cohesive wall."""
+    m = build(load_scene(None, ['skin.model="quarter"', f"cohesive.radius_mm={R}", "mesh.size_path_mm=0.02",
+                                "mesh.size_far_mm=0.15"]))
+    ds = ufl.Measure("ds", m.mesh, subdomain_data=m.facet_tags)
+    assert _measure(m, 1.0, ds(FACETS["crack_x"])) == pytest.approx(R * H, rel=1e-9)
+    assert _measure(m, 1.0, ds(FACETS["sym_x"])) == 0.0
+    assert _measure(m, 1.0, ds(FACETS["cohesive_wall"])) == 0.0

@@ -62,6 +62,7 @@ BAD = [
     ({"mesh": {"size_path_mm": 1e-6}}, "scene", "1e-06", "finer than sensible"),
     ({"mesh": {"size_tip_mm": 0.006}}, "scene", "size_tip_mm = 0.006", "<= size_path_mm = 0.004"),
     ({"mesh": {"size_tip_mm": 1e-6}}, "scene", "1e-06", "finer than sensible"),
+    ({"cohesive": {"radius_mm": 0.4}}, "scene", "radius_mm = 0.4", "<= skin.radius_mm = 0.3"),
     ({"mesh": {"degree": 4}}, "mesh.degree", "4", "less than or equal to 3"),
     ({"solver": {"rho_infinity": 1.5}}, "solver.rho_infinity", "1.5", "less than or equal to 1"),
     ({"motion": {"final_depth_mm": None, "final_time_s": None}}, "motion", "", "final_time_s or final_depth_mm"),
