@@ -155,7 +155,7 @@ def _geometry(scene) -> None:
     lc = size_field(scene)
 
     def size(_dim, _tag, x, y, z, _lc):
-        return lc(abs(x), -y) if dim == 2 else lc(math.hypot(x, y), -z)
+        return lc(x, 0.0, -y) if dim == 2 else lc(x, y, -z)
 
     gmsh.model.mesh.setSizeCallback(size)
     for opt in ("Mesh.MeshSizeFromPoints", "Mesh.MeshSizeExtendFromBoundary", "Mesh.MeshSizeFromCurvature"):
@@ -167,16 +167,20 @@ def _geometry(scene) -> None:
 
 
 def size_field(scene):
-    """The target element size (mm) at distance ``r`` from the axis and ``down`` below the top surface (mm)."""
+    """The target element size (mm) at horizontal position (x, y) (y = 0 in 2D) and ``down`` below the top
+    surface (mm)."""
     m = scene.mesh
     h, hf, grow, fine = m.h_path, m.h_far, m.growth, m.fine_radius_mm
     depth = _path_depth(scene)
     ht, rt, dt = m.h_tip, m.tip_zone_radius_mm, m.tip_zone_depth_mm
+    plane = scene.skin.dim == 2
 
-    def lc(r: float, down: float) -> float:
-        size = min(hf, h + grow * max(0.0, math.hypot(r, max(0.0, down - depth)) - fine))
+    def lc(x: float, y: float, down: float) -> float:
+        below = max(0.0, down - depth)
+        d = math.hypot(x, below) if plane else math.sqrt(x * x + y * y + below**2)  # distance to the path
+        size = min(hf, h + grow * max(0.0, d - fine))
         if ht < h:
-            size = min(size, ht + grow * math.hypot(max(0.0, r - rt), max(0.0, down - dt)))
+            size = min(size, ht + grow * math.hypot(max(0.0, math.hypot(x, y) - rt), max(0.0, down - dt)))
         return size
 
     return lc

@@ -283,7 +283,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
             fields.close()
     rows = history.rows
     # the crack's edge nodes are held by the symmetry condition outside it: within one element counts as reached
-    edge = (scene.cohesive.radius_mm - meshing.size_field(scene)(scene.cohesive.radius_mm, 0.0)
+    edge = (scene.cohesive.radius_mm - meshing.size_field(scene)(scene.cohesive.radius_mm, 0.0, 0.0)
             if scene.skin.dim == 3 else None)
     found = puncture_events.detect(rows, scene.skin.layers[0].thickness_mm, edge)
     if problem.cracks and found:  # events.csv and the summary are for runs that can puncture
