@@ -6,6 +6,10 @@ Prints and writes benchmarks/output/puncture.md: per run DOFs, wall time, steps,
 force (N per mm of blade), travel at epidermis puncture, and their errors against the finest mesh.
 
     env/run python3 benchmarks/puncture.py [mesh|stiffness|viscosity|all]
+
+``strip`` (not in ``all``): the 3D quarter model (demos/puncture_quarter.toml, h = 12 um, quasi-static to 93.6 um of
+travel, just before the snap) for cohesive radii 25 um (the paper's), 100 um and the whole plane, and the 100 um strip
+with a 6 um tip zone (the mesh check); forces for the whole needle.
 """
 
 from __future__ import annotations
@@ -39,13 +43,31 @@ def one(label: str, extra: list[str]) -> dict:
     return row
 
 
-def table(rows: list[dict], ref: dict) -> str:
-    keys = list(rows[0]) + ["peak vs ref", "puncture vs ref"]
+def one3d(label: str, extra: list[str]) -> dict:
+    from skinfem.events import force_at_depth
+
+    scene = load_scene(SCENE.parent / "puncture_quarter.toml", COMMON + [
+        "mesh.size_path_mm=0.012", "motion.final_time_s=0.31", 'solver.analysis="quasi-static"', *extra])
+    r, status = run_or_stop(scene, log=lambda m: None)
+    ev = {e.name: e for e in r.events}
+    edge = ev.get("crack_at_cohesive_edge")
+    row = dict(run=label, dofs=r.dofs, wall_s=r.wall, steps=r.steps, newton=r.newton, cutbacks=r.cutbacks,
+               force_90um_mN=1e3 * force_at_depth(r.rows, 0.09), force_end_mN=1e3 * r.rows[-1]["reaction_force_N"],
+               travel_end_um=1e3 * r.rows[-1]["needle_travel_mm"],
+               reach_um=1e3 * r.rows[-1]["crack_damaged_radius_mm"],
+               edge_at_um=1e3 * edge.needle_travel_mm if edge else float("nan"), status=status)
+    print(row, flush=True)
+    return row
+
+
+def table(rows: list[dict], ref: dict, key: str = "peak_force_N_per_mm", second: str | None = "puncture_depth_um"
+          ) -> str:
+    keys = list(rows[0]) + [f"{key} vs ref"] + ([f"{second} vs ref"] if second else [])
     out = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
     for r in rows:
         r = dict(r)
-        r["peak vs ref"] = f"{100 * (r['peak_force_N_per_mm'] / ref['peak_force_N_per_mm'] - 1):+.2f} %"
-        r["puncture vs ref"] = f"{100 * (r['puncture_depth_um'] / ref['puncture_depth_um'] - 1):+.2f} %"
+        for k in (key, second) if second else (key,):
+            r[f"{k} vs ref"] = f"{100 * (r[k] / ref[k] - 1):+.2f} %"
         out.append("| " + " | ".join(f"{v:.4g}" if isinstance(v, float) else str(v) for v in r.values()) + " |")
     return "\n".join(out)
 
@@ -70,6 +92,13 @@ def main() -> None:
                 for eta in (0.0, 1e-4, 1e-3, 1e-2)]
         text += ["", "Viscous regularisation eta of the softening (h = 8 um; reference: none)", "",
                  table(rows, rows[0])]
+    if what == "strip":
+        rows = [one3d(f"radius {rc * 1e3:g} um", [f"cohesive.radius_mm={rc}"]) for rc in (0.025, 0.1, 0.3)]
+        rows.append(one3d("radius 100 um, tip zone 6 um", ["cohesive.radius_mm=0.1", "mesh.size_tip_mm=0.006"]))
+        text = [f"3D crack strip benchmark, {date.today()}, {platform.node()} ({platform.machine()}, 1 rank), quarter "
+                "model, P2, quasi-static, h = 12 um, to 93.6 um of travel; forces for the whole needle", "",
+                "Cohesive radius (reference: the whole plane) and the mesh check", "",
+                table(rows, rows[2], "force_end_mN", "force_90um_mN")]
     out = Path(__file__).resolve().parent / "output"
     out.mkdir(exist_ok=True)
     (out / f"puncture_{what}.md").write_text("\n".join(text) + "\n")

@@ -168,7 +168,7 @@ def _steppers(scene, problem, analysis: str, say=None):
         if sv.snap == "relaxation":
             layers = scene.skin.layers
             rho, mu = min(x.density_t_per_mm3 for x in layers), max(x.shear_modulus for x in layers)
-            tau0 = rho * scene.mesh.h_path**2 / mu
+            tau0 = rho * scene.mesh.h_tip**2 / mu  # the smallest elements: the tip zone, or the path
             relax = Relaxation(problem.u, problem.energy, problem.mass, problem.bcs, tau0, log=say,
                                **{k: v for k, v in kw.items() if k != "history"})
         stepper = QuasiStaticWithSnaps(static, skin, relax)
