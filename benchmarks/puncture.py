@@ -52,7 +52,8 @@ def one3d(label: str, extra: list[str]) -> dict:
     ev = {e.name: e for e in r.events}
     edge = ev.get("crack_at_cohesive_edge")
     row = dict(run=label, dofs=r.dofs, wall_s=r.wall, steps=r.steps, newton=r.newton, cutbacks=r.cutbacks,
-               force_90um_mN=1e3 * force_at_depth(r.rows, 0.09), force_end_mN=1e3 * r.rows[-1]["reaction_force_N"],
+               force_90um_mN=1e3 * (force_at_depth(r.rows, 0.09) or float("nan")),
+               force_end_mN=1e3 * r.rows[-1]["reaction_force_N"],
                travel_end_um=1e3 * r.rows[-1]["needle_travel_mm"],
                reach_um=1e3 * r.rows[-1]["crack_damaged_radius_mm"],
                edge_at_um=1e3 * edge.needle_travel_mm if edge else float("nan"), status=status)
