@@ -19,6 +19,7 @@ import sys
 from datetime import date
 from pathlib import Path
 
+from skinfem.events import force_at_depth
 from skinfem.run import run_or_stop
 from skinfem.scene import load_scene
 
@@ -44,8 +45,6 @@ def one(label: str, extra: list[str]) -> dict:
 
 
 def one3d(label: str, extra: list[str]) -> dict:
-    from skinfem.events import force_at_depth
-
     scene = load_scene(SCENE.parent / "puncture_quarter.toml", COMMON + [
         "mesh.size_path_mm=0.012", "motion.final_time_s=0.31", 'solver.analysis="quasi-static"', *extra])
     r, status = run_or_stop(scene, log=lambda m: None)
@@ -63,11 +62,12 @@ def one3d(label: str, extra: list[str]) -> dict:
 
 def table(rows: list[dict], ref: dict, key: str = "peak_force_N_per_mm", second: str | None = "puncture_depth_um"
           ) -> str:
-    keys = list(rows[0]) + [f"{key} vs ref"] + ([f"{second} vs ref"] if second else [])
+    compared = [k for k in (key, second) if k]
+    keys = list(rows[0]) + [f"{k} vs ref" for k in compared]
     out = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
     for r in rows:
         r = dict(r)
-        for k in (key, second) if second else (key,):
+        for k in compared:
             r[f"{k} vs ref"] = f"{100 * (r[k] / ref[k] - 1):+.2f} %"
         out.append("| " + " | ".join(f"{v:.4g}" if isinstance(v, float) else str(v) for v in r.values()) + " |")
     return "\n".join(out)
