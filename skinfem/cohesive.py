@@ -291,14 +291,18 @@ class SymmetryCrack:
             return self.Dv.x.array[self.nodes].copy()
         return self.mode_nodes.damage(self.kappa.x.array[self.nodes])
 
-    def depths(self, comm: MPI.Comm, pressed: np.ndarray | None = None) -> tuple[float, float, float]:
+    def depths(self, comm: MPI.Comm, pressed: np.ndarray | None = None,
+               path_radius: float = np.inf) -> tuple[float, float, float]:
         """Depths below the undeformed surface (mm): (cracked from the surface down to, the deepest fully failed
-        node, the deepest damaged node). 'Cracked from the surface' is the shallowest node that is neither past
-        the onset of softening nor ``pressed`` (a mask of the nodes in contact with the needle, which holds those
-        faces shut). With the paper's law the traction vanishes only at an opening 2 Gc/Tc = 0.1 mm, larger than
-        the epidermis is thick, so the crack tip is taken where softening starts (the cohesive zone's front)."""
+        node, the deepest damaged node). 'Cracked from the surface' is the shallowest node on the needle's path
+        (within ``path_radius`` of the axis: a 3D crack plane reaches far beyond the needle, whose cut is what
+        matters) that is neither past the onset of softening nor ``pressed`` (a mask of the nodes in contact with
+        the needle, which holds those faces shut). With the paper's law the traction vanishes only at an opening
+        2 Gc/Tc = 0.1 mm, larger than the epidermis is thick, so the crack tip is taken where softening starts (the
+        cohesive zone's front)."""
         D = self.damage()
         cracked = (D > 0.0) if pressed is None else (D > 0.0) | pressed
+        cracked |= self.r > path_radius
         D, z, ok = D[self.owned], self.z[self.owned], cracked[self.owned]
         intact = float(-z[~ok].max()) if np.any(~ok) else np.inf
         failed = float(-z[D >= 1.0].min()) if np.any(D >= 1.0) else 0.0

@@ -17,6 +17,7 @@ dynamic steps (at most every ``MAX_WAIT`` steps). Abaqus offers the same pairing
 from __future__ import annotations
 
 import dolfinx
+import numpy as np
 import ufl
 
 from .newmark import GeneralizedAlpha
@@ -83,6 +84,89 @@ class Relaxation:
                     wait, since = min(2 * wait, 16), 0
         self._say(f"relaxation reached no equilibrium in {self.max_steps} attempts (tau {tau:.3g} s^2)")
         raise SolverError(f"relaxation reached no equilibrium in {self.max_steps} attempts", its, float("nan"))
+
+    def _say(self, msg: str) -> None:
+        if self.log is not None:
+            self.log("    " + msg)
+
+
+class DynamicRelaxation:
+    """Kinetic dynamic relaxation (Cundall; Barnes) of a quasi-static step Newton cannot take: explicit central
+    differences m v' = -R(u), u' = v in a pseudo-time of unit step, from the last equilibrium with the needle held at
+    the step's position, the kinetic energy removed (v = 0) at each of its peaks. The masses are fictitious, set
+    for stability by Gershgorin's bound on the current tangent, m_i = (safety / 4) sum_j |K_ij| (re-taken every
+    ``refresh`` iterations, never lowered), so every dof moves at its own stability limit. Only residuals are
+    evaluated: nothing is solved on the unstable branch, which is what defeats Newton (and the implicit flows) at
+    a snap. A static Newton solve from the current state is tried after ``first_try`` iterations, then at doubling
+    intervals (at most every ``max_wait``), and confirms the equilibrium past the snap; the crack history is that
+    of a quasi-static step (updated once, on acceptance)."""
+
+    def __init__(self, max_iterations: int = 40000, first_try: int = 200, max_wait: int = 3200,
+                 safety: float = 2.0, refresh: int = 500, log=None):
+        self.max_iterations, self.first_try, self.max_wait = max_iterations, first_try, max_wait
+        self.safety, self.refresh, self.log = safety, refresh, log
+
+    def _masses(self, static: NonlinearSolver, old=None):
+        """Gershgorin masses (owned dofs) from the tangent at the current state of ``static.u``."""
+        static._jacobian(static.snes, static.u.x.petsc_vec, static.A, static.A)
+        indptr, _, vals = static.A.getValuesCSR()
+        m = 0.25 * self.safety * np.add.reduceat(np.abs(vals), indptr[:-1])
+        return m if old is None else np.maximum(m, old)
+
+    def solve(self, static: NonlinearSolver) -> SolveStats:
+        """Relax from the current ``static.u`` to an equilibrium that ``static`` confirms; raises
+        :class:`SolverError` if none is confirmed within ``max_iterations``."""
+        comm = static.u.function_space.mesh.comm
+        x, b = static.u.x.petsc_vec, static.b
+        start = x.array_r.copy()
+        rest = start.copy()  # the last state at rest (a kinetic-energy peak): where an unstable iteration restarts
+        m = self._masses(static)
+        v = np.zeros_like(m)
+        newton = krylov = tries = 0
+        ke_prev, wait, next_try, peaks, r_max = 0.0, self.first_try, self.first_try, 0, 0.0
+        for it in range(1, self.max_iterations + 1):
+            if static._assemble_residual(x, b):  # an element inverted: the stiffness outgrew the masses
+                x.array[:] = rest
+                static.u.x.scatter_forward()
+                v[:] = 0.0
+                m = self._masses(static, 2.0 * m)
+                continue
+            v -= b.array_r / m
+            x.array[:] += v
+            static.u.x.scatter_forward()
+            ke = comm.allreduce(0.5 * float(np.dot(m * v, v)))
+            if ke < ke_prev:  # past a peak of kinetic energy: step back to it (about) and stop
+                x.array[:] -= v
+                static.u.x.scatter_forward()
+                v[:] = 0.0
+                ke, peaks = 0.0, peaks + 1
+                rest[:] = x.array_r
+            ke_prev = ke
+            if it % self.refresh == 0:
+                m = self._masses(static, m)
+            if it == next_try:
+                r_norm = b.norm()
+                r_max = max(r_max, r_norm)
+                here = x.array_r.copy()
+                tries += 1
+                try:
+                    st = static.solve()
+                    self._say(f"dynamic relaxation across a snap: {it} explicit iterations ({peaks} kinetic "
+                              f"peaks), {tries} static tries, {newton + st.newton} Newton iterations")
+                    return SolveStats(newton + st.newton, krylov + st.krylov, st.residual, st.reason)
+                except SolverError as err:
+                    newton += err.iterations
+                    x.array[:] = here
+                    static.u.x.scatter_forward()
+                    self._say(f"dynamic relaxation: {it} iterations, |R| {r_norm:.3e} N, static try failed "
+                              f"({err.iterations} Newton)")
+                wait = min(2 * wait, self.max_wait)
+                next_try = it + wait
+        x.array[:] = start
+        static.u.x.scatter_forward()
+        self._say(f"dynamic relaxation reached no equilibrium in {self.max_iterations} iterations")
+        raise SolverError(f"dynamic relaxation reached no equilibrium in {self.max_iterations} iterations",
+                          newton, float("nan"))
 
     def _say(self, msg: str) -> None:
         if self.log is not None:

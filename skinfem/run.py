@@ -21,7 +21,7 @@ from mpi4py import MPI
 from . import events as puncture_events
 from . import mesh as meshing
 from . import regime as regimes
-from .hybrid import QuasiStaticWithSnaps, Relaxation
+from .hybrid import DynamicRelaxation, QuasiStaticWithSnaps, Relaxation
 from .impact import NeedleImpact
 from .newmark import GeneralizedAlpha
 from .output import Fields, History, energy_plot, force_depth_plot
@@ -122,7 +122,7 @@ class Monitor:
                    crack_damaged_radius_mm=0.0)
         tol = 0.1 * self.p.scene.mesh.h_path
         for c in self.p.cracks:
-            d = c.depths(comm, self.p.pressed(c, w, tol))
+            d = c.depths(comm, self.p.pressed(c, w, tol), path_radius=self.p.scene.needle.tip_radius_mm)
             out["crack_through_mm"] = max(out["crack_through_mm"], d[0])
             out["crack_failed_depth_mm"] = max(out["crack_failed_depth_mm"], d[1])
             out["crack_damaged_depth_mm"] = max(out["crack_damaged_depth_mm"], d[2])
@@ -171,6 +171,8 @@ def _steppers(scene, problem, analysis: str, say=None):
             tau0 = rho * scene.mesh.h_tip**2 / mu  # the smallest elements: the tip zone, or the path
             relax = Relaxation(problem.u, problem.energy, problem.mass, problem.bcs, tau0, log=say,
                                **{k: v for k, v in kw.items() if k != "history"})
+        elif sv.snap == "dynamic-relaxation":
+            relax = DynamicRelaxation(log=say)
         stepper = QuasiStaticWithSnaps(static, skin, relax)
         return stepper, skin, stepper.u_report
     if not impact:

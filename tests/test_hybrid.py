@@ -1,5 +1,6 @@
-"""The hybrid analysis (quasi-static steps; a snap crossed by dynamics from rest, or by an overdamped relaxation)
-against dynamics throughout, on the plane-strain puncture (the same mesh, past the snap to 200 um).
+"""The hybrid analysis (quasi-static steps; a snap crossed by dynamics from rest, by an overdamped implicit relaxation
+or by explicit dynamic relaxation) against dynamics throughout, on the plane-strain puncture (the same mesh, past
+the snap to 200 um).
 
 Before the snap all three are in equilibrium; after it the dynamic run's ringing has decayed, so the insertion
 force, the puncture travel, the force at the end and the cohesive dissipation must agree. How closely is measured,
@@ -33,7 +34,7 @@ def _events(result):
     return {e.name: e for e in result.events}
 
 
-@pytest.mark.parametrize("snap", ["inertia", "relaxation"])
+@pytest.mark.parametrize("snap", ["inertia", "relaxation", "dynamic-relaxation"])
 def test_hybrid_gives_the_dynamic_puncture(snap):
     dyn, hyb = _run("dynamic"), _run("hybrid", snap)
     kinds = [r["step_kind"] for r in hyb.rows]
