@@ -10,8 +10,9 @@ mJ of the modelled part, summed) — it is what the real skin would ring away ov
 
 Returning costs a failed quasi-static solve when the snap is still going on, so it is tried after 1, 2, 4, ...
 dynamic steps (at most every ``MAX_WAIT`` steps). Abaqus offers the same pairing as a dynamic procedure with
-"application = quasi-static"; here the dynamics runs only through the snaps. The alternative to inertia is
-:class:`Relaxation`, an overdamped pseudo-time flow to the equilibrium past the snap (no physical time passes).
+"application = quasi-static"; here the dynamics runs only through the snaps. The alternatives to inertia solve
+the snap as a static step, no physical time passing: :class:`Relaxation`, an overdamped implicit pseudo-time flow to
+the equilibrium past the snap, and :class:`DynamicRelaxation`, explicit kinetic dynamic relaxation (residuals only).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from __future__ import annotations
 import dolfinx
 import numpy as np
 import ufl
+from mpi4py import MPI
 
 from .newmark import GeneralizedAlpha
 from .problem import assemble_scalar
@@ -123,19 +125,27 @@ class DynamicRelaxation:
         m = self._masses(static)
         v = np.zeros_like(m)
         newton = krylov = tries = 0
-        ke_prev, wait, next_try, peaks, r_max = 0.0, self.first_try, self.first_try, 0, 0.0
+        ke_prev, wait, next_try, peaks, inverted = 0.0, self.first_try, self.first_try, 0, 0
+        last_peak, heavier = -10, 0
         for it in range(1, self.max_iterations + 1):
             if static._assemble_residual(x, b):  # an element inverted: the stiffness outgrew the masses
                 x.array[:] = rest
                 static.u.x.scatter_forward()
                 v[:] = 0.0
                 m = self._masses(static, 2.0 * m)
+                inverted += 1
                 continue
             v -= b.array_r / m
             x.array[:] += v
             static.u.x.scatter_forward()
             ke = comm.allreduce(0.5 * float(np.dot(m * v, v)))
             if ke < ke_prev:  # past a peak of kinetic energy: step back to it (about) and stop
+                if it - last_peak <= 2:  # peaks every other iteration: some dofs beyond their stability limit (a
+                    e = m * v * v        # stiffness the masses miss, e.g. contact just made): make them heavier
+                    hot = e >= 0.01 * comm.allreduce(float(e.max(initial=0.0)), op=MPI.MAX)
+                    m[hot] *= 2.0
+                    heavier += int(hot.sum())
+                last_peak = it
                 x.array[:] -= v
                 static.u.x.scatter_forward()
                 v[:] = 0.0
@@ -146,7 +156,6 @@ class DynamicRelaxation:
                 m = self._masses(static, m)
             if it == next_try:
                 r_norm = b.norm()
-                r_max = max(r_max, r_norm)
                 here = x.array_r.copy()
                 tries += 1
                 try:
@@ -158,8 +167,9 @@ class DynamicRelaxation:
                     newton += err.iterations
                     x.array[:] = here
                     static.u.x.scatter_forward()
-                    self._say(f"dynamic relaxation: {it} iterations, |R| {r_norm:.3e} N, static try failed "
-                              f"({err.iterations} Newton)")
+                    self._say(f"dynamic relaxation: {it} iterations ({peaks} kinetic peaks, {inverted} restarts "
+                              f"after an inversion, {heavier} dofs made heavier), |R| {r_norm:.3e} N, static try failed ({err.iterations} Newton, "
+                              f"|F| -> {err.residual:.2e} N)")
                 wait = min(2 * wait, self.max_wait)
                 next_try = it + wait
         x.array[:] = start
@@ -190,6 +200,7 @@ class QuasiStaticWithSnaps(Stepper):
         self._attempt = "static"
         self._wait, self._since = 1, 0
         self._lost_at = None  # start time of the step quasi-static could not take: its retries are dynamic
+        self._failed_at = None  # start time of the last failed static step (relaxation: cut back once first)
         self._rest()
 
     @property
@@ -229,6 +240,9 @@ class QuasiStaticWithSnaps(Stepper):
             return self.qs.solve(t, dt)
         except (SolverError, FloatingPointError) as err:
             failed = getattr(err, "iterations", 0)
+            if self.relax is not None and self._failed_at != t:  # cut a step back once before relaxing it: a hard
+                self._failed_at = t                               # step, not a snap, is cheaper so
+                raise
         self.qs.restore()
         if self.relax is not None:  # the snap as a static step solved by relaxation from the last equilibrium
             stats = self.relax.solve(self.qs.solver)

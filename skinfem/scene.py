@@ -338,7 +338,8 @@ class Solver(_Strict):
     runs; off by default."""
 
     analysis: Literal["auto", "quasi-static", "dynamic", "hybrid"] = "auto"
-    snap: Literal["inertia", "relaxation", "dynamic-relaxation"] = "inertia"  # how a hybrid analysis crosses a snap (skinfem.hybrid)
+    # how a hybrid analysis crosses a snap (skinfem.hybrid)
+    snap: Literal["inertia", "relaxation", "dynamic-relaxation"] = "inertia"
     rayleigh_mass_per_s: float = Field(default=0.0, ge=0.0, le=1e9)
     rayleigh_stiffness_s: float = Field(default=0.0, ge=0.0, le=1.0)
     scheme: Literal["newmark", "generalized-alpha"] = "generalized-alpha"

@@ -2,7 +2,7 @@
 or by explicit dynamic relaxation) against dynamics throughout, on the plane-strain puncture (the same mesh, past
 the snap to 200 um).
 
-Before the snap all three are in equilibrium; after it the dynamic run's ringing has decayed, so the insertion
+Before the snap every run is in equilibrium; after it the dynamic run's ringing has decayed, so the insertion
 force, the puncture travel, the force at the end and the cohesive dissipation must agree. How closely is measured,
 not assumed: where the crack arrests after an unstable snap depends on the path through it (inertia overshoots, a
 return to static steps or an overdamped flow stops it earlier): 2.6 % (inertia) and 4.7 % (relaxation) in the force
