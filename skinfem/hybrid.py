@@ -97,7 +97,8 @@ class DynamicRelaxation:
     differences m v' = -R(u), u' = v in a pseudo-time of unit step, from the last equilibrium with the needle held at
     the step's position, the kinetic energy removed (v = 0) at each of its peaks. The masses are fictitious, set
     for stability by Gershgorin's bound on the current tangent, m_i = (safety / 4) sum_j |K_ij| (re-taken every
-    ``refresh`` iterations, never lowered), so every dof moves at its own stability limit. Only residuals are
+    ``refresh`` iterations, never lowered; doubled where kinetic peaks come every other iteration, the signature of
+    a dof past its limit, e.g. contact just made), so every dof moves at its own stability limit. Only residuals are
     evaluated: nothing is solved on the unstable branch, which is what defeats Newton (and the implicit flows) at
     a snap. A static Newton solve from the current state is tried after ``first_try`` iterations, then at doubling
     intervals (at most every ``max_wait``), and confirms the equilibrium past the snap; the crack history is that
@@ -110,8 +111,7 @@ class DynamicRelaxation:
 
     def _masses(self, static: NonlinearSolver, old=None):
         """Gershgorin masses (owned dofs) from the tangent at the current state of ``static.u``."""
-        static._jacobian(static.snes, static.u.x.petsc_vec, static.A, static.A)
-        indptr, _, vals = static.A.getValuesCSR()
+        indptr, _, vals = static.assemble_jacobian().getValuesCSR()
         m = 0.25 * self.safety * np.add.reduceat(np.abs(vals), indptr[:-1])
         return m if old is None else np.maximum(m, old)
 
@@ -128,7 +128,7 @@ class DynamicRelaxation:
         ke_prev, wait, next_try, peaks, inverted = 0.0, self.first_try, self.first_try, 0, 0
         last_peak, heavier = -10, 0
         for it in range(1, self.max_iterations + 1):
-            if static._assemble_residual(x, b):  # an element inverted: the stiffness outgrew the masses
+            if static.assemble_residual(x, b):  # an element inverted: the stiffness outgrew the masses
                 x.array[:] = rest
                 static.u.x.scatter_forward()
                 v[:] = 0.0
@@ -168,8 +168,8 @@ class DynamicRelaxation:
                     x.array[:] = here
                     static.u.x.scatter_forward()
                     self._say(f"dynamic relaxation: {it} iterations ({peaks} kinetic peaks, {inverted} restarts "
-                              f"after an inversion, {heavier} dofs made heavier), |R| {r_norm:.3e} N, static try failed ({err.iterations} Newton, "
-                              f"|F| -> {err.residual:.2e} N)")
+                              f"after an inversion, {heavier} dofs made heavier), |R| {r_norm:.3e} N, static try "
+                              f"failed ({err.iterations} Newton, |F| -> {err.residual:.2e} N)")
                 wait = min(2 * wait, self.max_wait)
                 next_try = it + wait
         x.array[:] = start

@@ -12,8 +12,9 @@ Two numbers decide it for a needle driven at speed v into a layer stack of depth
 Quasi-static is chosen when v / c_s < 1e-3 and t_load > 10 T_1, and nothing else needs inertia: an impact is
 dynamic by definition, and a crack is dynamic because its growth can be unstable (the puncture is a
 snap-through, which quasi-static stepping cannot pass: measured in plane strain, it stops at the snap at 156 um).
-``"hybrid"`` (quasi-static steps, dynamic only across a snap: :mod:`skinfem.hybrid`) is never chosen
-automatically: it equals the dynamic puncture in plane strain (0.3 %) but has not yet crossed the 3D snap.
+``"hybrid"`` (quasi-static steps, the snaps crossed by dynamics or relaxation: :mod:`skinfem.hybrid`) is never
+chosen automatically: it equals the dynamic puncture in plane strain (0.3 %), and in 3D only its dynamic relaxation
+has crossed the snap, with no 3D dynamic run through it to check it against (the choice stays the user's).
 """
 
 from __future__ import annotations

@@ -120,10 +120,10 @@ class NonlinearSolver:
             opts.delValue(self.prefix + k)
 
     def _residual(self, snes, x, b):
-        if self._assemble_residual(x, b):
+        if self.assemble_residual(x, b):
             snes_set_function_domain_error(snes)
 
-    def _assemble_residual(self, x, b) -> bool:
+    def assemble_residual(self, x, b) -> bool:
         """b = F(x) with the Dirichlet rows x - g; True (on every rank) if F is not finite somewhere."""
         x.copy(self.u.x.petsc_vec)
         self.u.x.scatter_forward()
@@ -141,6 +141,11 @@ class NonlinearSolver:
         A.zeroEntries()
         dolfinx.fem.petsc.assemble_matrix(A, self.J, bcs=self.bcs)
         A.assemble()
+
+    def assemble_jacobian(self) -> PETSc.Mat:
+        """The Jacobian at the current ``u`` (identity rows on the Dirichlet dofs), in the solver's own matrix."""
+        self._jacobian(self.snes, self.u.x.petsc_vec, self.A, self.A)
+        return self.A
 
     def solve(self, fallback: np.ndarray | None = None) -> SolveStats:
         """Solve from the current value of ``u`` (the initial guess); ``u`` holds the solution on return. If the
@@ -170,7 +175,7 @@ class NonlinearSolver:
 
     def _worst(self) -> Worst:
         """Where the residual of the current iterate is largest (over all ranks)."""
-        self._assemble_residual(self.x, self.b)
+        self.assemble_residual(self.x, self.b)
         V = self.u.function_space
         bs, n = V.dofmap.index_map_bs, V.dofmap.index_map.size_local
         r = np.linalg.norm(np.nan_to_num(self.b.array_r.reshape(-1, bs)[:n], nan=np.inf), axis=1)

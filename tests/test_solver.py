@@ -71,14 +71,14 @@ def test_failure_names_where_the_residual_is_largest():
     s = NonlinearSolver(R, J, u, bcs, max_it=1, rtol=1e-14, atol=1e-14)
     f = dolfinx.fem.Function(u.function_space)
     f.x.array.reshape(-1, 2)[dofs, 0] = -5.0
-    base = s._assemble_residual
+    base = s.assemble_residual
 
     def loaded(x, b):
         bad = base(x, b)
         with b.localForm() as bl, f.x.petsc_vec.localForm() as fl:
             bl.axpy(1.0, fl)
         return bad
-    s._assemble_residual = loaded
+    s.assemble_residual = loaded
     with pytest.raises(SolverError) as err:
         s.solve()
     w = err.value.worst
