@@ -32,7 +32,30 @@ from .stepping import Stepper
 MAX_WAIT = 32
 
 
-class Relaxation:
+class _Relaxer:
+    """What the two relaxations share: a log, and the static Newton solve that confirms an equilibrium."""
+
+    log = None
+
+    def _say(self, msg: str) -> None:
+        if self.log is not None:
+            self.log("    " + msg)
+
+    def _confirm(self, static: NonlinearSolver, u: dolfinx.fem.Function, newton: int, krylov: int,
+                 done: str) -> tuple[SolveStats | None, int]:
+        """A static Newton solve from the current ``u``: if it converges, the step's stats (``newton``, ``krylov``
+        spent before it added) and ``done`` logged; else None, the iterations it spent, and ``u`` put back."""
+        here = u.x.array.copy()
+        try:
+            st = static.solve()
+        except SolverError as err:
+            u.x.array[:] = here
+            return None, err.iterations
+        self._say(f"{done}, {newton + st.newton} Newton iterations")
+        return SolveStats(newton + st.newton, krylov + st.krylov, st.residual, st.reason), 0
+
+
+class Relaxation(_Relaxer):
     """Pseudo-transient continuation of a quasi-static step Newton cannot take: the overdamped flow
     (1/tau) M (u - u_k) + R(u) = 0 from the last equilibrium, the needle held at the step's position, with the
     pseudo-time step tau (s^2: M is the mass matrix) growing x4 after each easy solve until a Newton solve of the
@@ -75,24 +98,17 @@ class Relaxation:
             if st.newton <= 5:
                 tau *= 4.0
             if since >= wait:
-                try:
-                    st = static.solve()
-                    self._say(f"relaxation across a snap: {taken} pseudo-steps, {its + st.newton} Newton "
-                              f"iterations, tau {self.tau0:.3g} -> {tau:.3g} s^2")
-                    return SolveStats(its + st.newton, kry + st.krylov, st.residual, st.reason)
-                except SolverError as err:
-                    its += err.iterations
-                    self.u.x.array[:] = self.u_k.x.array
-                    wait, since = min(2 * wait, 16), 0
+                done, spent = self._confirm(static, self.u, its, kry, f"relaxation across a snap: {taken} "
+                                            f"pseudo-steps, tau {self.tau0:.3g} -> {tau:.3g} s^2")
+                if done is not None:
+                    return done
+                its += spent
+                wait, since = min(2 * wait, 16), 0
         self._say(f"relaxation reached no equilibrium in {self.max_steps} attempts (tau {tau:.3g} s^2)")
         raise SolverError(f"relaxation reached no equilibrium in {self.max_steps} attempts", its, float("nan"))
 
-    def _say(self, msg: str) -> None:
-        if self.log is not None:
-            self.log("    " + msg)
 
-
-class DynamicRelaxation:
+class DynamicRelaxation(_Relaxer):
     """Kinetic dynamic relaxation (Cundall; Barnes) of a quasi-static step Newton cannot take: explicit central
     differences m v' = -R(u), u' = v in a pseudo-time of unit step, from the last equilibrium with the needle held at
     the step's position, the kinetic energy removed (v = 0) at each of its peaks. The masses are fictitious, set
@@ -124,7 +140,7 @@ class DynamicRelaxation:
         rest = start.copy()  # the last state at rest (a kinetic-energy peak): where an unstable iteration restarts
         m = self._masses(static)
         v = np.zeros_like(m)
-        newton = krylov = tries = 0
+        newton = tries = 0
         ke_prev, wait, next_try, peaks, inverted = 0.0, self.first_try, self.first_try, 0, 0
         last_peak, heavier = -10, 0
         for it in range(1, self.max_iterations + 1):
@@ -156,20 +172,15 @@ class DynamicRelaxation:
                 m = self._masses(static, m)
             if it == next_try:
                 r_norm = b.norm()
-                here = x.array_r.copy()
                 tries += 1
-                try:
-                    st = static.solve()
-                    self._say(f"dynamic relaxation across a snap: {it} explicit iterations ({peaks} kinetic "
-                              f"peaks), {tries} static tries, {newton + st.newton} Newton iterations")
-                    return SolveStats(newton + st.newton, krylov + st.krylov, st.residual, st.reason)
-                except SolverError as err:
-                    newton += err.iterations
-                    x.array[:] = here
-                    static.u.x.scatter_forward()
-                    self._say(f"dynamic relaxation: {it} iterations ({peaks} kinetic peaks, {inverted} restarts "
-                              f"after an inversion, {heavier} dofs made heavier), |R| {r_norm:.3e} N, static try "
-                              f"failed ({err.iterations} Newton, |F| -> {err.residual:.2e} N)")
+                done, spent = self._confirm(static, static.u, newton, 0, f"dynamic relaxation across a snap: "
+                                            f"{it} explicit iterations ({peaks} kinetic peaks), {tries} static tries")
+                if done is not None:
+                    return done
+                newton += spent
+                self._say(f"dynamic relaxation: {it} iterations ({peaks} kinetic peaks, {inverted} restarts after "
+                          f"an inversion, {heavier} dofs made heavier), |R| {r_norm:.3e} N, static try failed "
+                          f"({spent} Newton)")
                 wait = min(2 * wait, self.max_wait)
                 next_try = it + wait
         x.array[:] = start
@@ -177,10 +188,6 @@ class DynamicRelaxation:
         self._say(f"dynamic relaxation reached no equilibrium in {self.max_iterations} iterations")
         raise SolverError(f"dynamic relaxation reached no equilibrium in {self.max_iterations} iterations",
                           newton, float("nan"))
-
-    def _say(self, msg: str) -> None:
-        if self.log is not None:
-            self.log("    " + msg)
 
 
 class QuasiStaticWithSnaps(Stepper):
