@@ -6,7 +6,8 @@ Before the snap every run is in equilibrium; after it the dynamic run's ringing 
 force, the puncture travel, the force at the end and the cohesive dissipation must agree. How closely is measured,
 not assumed: where the crack arrests after an unstable snap depends on the path through it (inertia overshoots, a
 return to static steps or an overdamped flow stops it earlier): 2.6 % (inertia) and 4.7 % (relaxation, before its
-cut-back-once rule) in the force just after the snap (165 um), 0.4 % / 0.7 % by 200 um, dissipation within 0.5 % (2026-12-13). Hence 2 % and 1 %."""
+cut-back-once rule) in the force just after the snap (165 um), 0.4 % / 0.7 % by 200 um, dissipation within 0.5 %
+(2026-12-13). Hence 2 % and 1 %."""
 
 from __future__ import annotations
 
