@@ -4,9 +4,8 @@
   of the snap-through, reported as such);
 - ``insertion_force``: the largest force up to the epidermis puncture (the force a designer must supply);
 - ``epidermis_puncture``: the first step at which the crack runs from the surface through the top layer
-  (``crack_through_mm``: past the onset of softening, or held open by the needle, on the needle's
-  path), with the force at that step and
-  the peak force before it (the insertion force);
+  (``crack_through_mm``: past the onset of softening, or held open by the needle, on the needle's path), with
+  the force at that step and the peak force before it (the insertion force);
 - ``first_force_drop``: the first step whose force is >= 10 % below the largest force so far;
 - ``dermis_entry``: the first step with the epidermis punctured and the tip below it;
 - ``deepest``: the deepest tip position reached (and its layer).
