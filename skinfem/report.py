@@ -29,7 +29,10 @@ def figure(path: Path, title: str, panels: int = 1, size: tuple[float, float] = 
         else:
             axes[0].set_title(title, fontsize=9)
         fig.tight_layout()
-        fig.savefig(path)
+        from mpi4py import MPI
+
+        if MPI.COMM_WORLD.rank == 0:  # one writer under mpirun
+            fig.savefig(path)
     finally:
         plt.close(fig)
 

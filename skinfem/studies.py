@@ -26,9 +26,11 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+from mpi4py import MPI
+
 from .events import force_at_depth
 from .report import figure, markdown_table
-from .scene import load_scene
+from .scene import SceneError, load_scene
 
 TABLE4 = {5: (0.06, 75.0), 10: (0.27, 74.0), 20: (1.22, 73.3), 22: (1.77, 73.3)}  # um: (N, MPa), paper Table 4
 
@@ -50,16 +52,30 @@ def _summarise(label: str, scene, result, error: str = "") -> dict:
 
 
 def _run_variants(name: str, variants: list[tuple[str, list[str], dict]], scene_path, overrides, out: Path):
-    """Run each (label, overrides, paper values) variant; write the table as it grows. Returns (table, results)."""
-    from .run import run_or_stop
+    """Run each (label, overrides, paper values) variant; write the table as it grows. Returns (table, results).
+    A variant whose scene does not validate (e.g. a mesh too coarse for a smaller tip) is a row saying why, with
+    an empty result; the others still run."""
+    from .run import RunResult, run_or_stop
 
     out.mkdir(parents=True, exist_ok=True)
+    scenes = {}
+    for label, extra, _ in variants:  # every variant validated before any is run
+        try:
+            scenes[label] = load_scene(scene_path, list(overrides) + extra)
+        except SceneError as err:
+            scenes[label] = f"not run: {err}"
+            _say(f"skinfem study {name}: {label}: {scenes[label]}")
     table, results = [], []
     for label, extra, paper in variants:
-        scene = load_scene(scene_path, list(overrides) + extra)
+        scene = scenes[label]
+        if isinstance(scene, str):
+            table.append(dict(variant=label, status=scene, **paper))
+            results.append(RunResult(rows=[], dofs=0, steps=0, newton=0, krylov=0, cutbacks=0, wall=0.0, out=None))
+            _write(name, table, out)
+            continue
         result, status = run_or_stop(scene, out / label)
         if status != "completed":
-            print(f"skinfem study {name}: {label}: {status}", flush=True)
+            _say(f"skinfem study {name}: {label}: {status}")
         row = _summarise(label, scene, result, "" if status == "completed" else status)
         row.update(paper)
         table.append(row)
@@ -68,7 +84,14 @@ def _run_variants(name: str, variants: list[tuple[str, list[str], dict]], scene_
     return table, results
 
 
+def _say(msg: str) -> None:
+    if MPI.COMM_WORLD.rank == 0:
+        print(msg, flush=True)
+
+
 def _write(name: str, table: list[dict], out: Path) -> None:
+    if MPI.COMM_WORLD.rank != 0:
+        return
     keys = list(dict.fromkeys(k for row in table for k in row))
     with open(out / f"{name}.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys)

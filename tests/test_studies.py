@@ -31,3 +31,20 @@ def test_speed_study_from_the_command_line(tmp_path):
     g_inf = 0.5  # the study's series relaxes half of the isochoric stiffness
     assert -(1 - g_inf) < visco[0] and visco[-1] < 0.0
     assert float(rows[-1]["paper_travel_mm"]) == 1.0 * (2.0 - 0.05)  # the paper's 1 mm/s run: 1.95 mm of travel
+
+
+def test_tip_radius_study_reports_a_variant_it_cannot_run(tmp_path):
+    """A mesh too coarse for the 5 um tip: that row says why (before any mesh is built), the other radii still run,
+    and at equal depth a blunter tip needs more force (Hertz: F ~ R^1/2 d^3/2)."""
+    sets = sum((["--set", o] for o in COARSE + ["mesh.size_path_mm=0.008"]), [])
+    p = subprocess.run([sys.executable, "-m", "skinfem", "study", "tip-radius", "--out", str(tmp_path), *sets],
+                       capture_output=True, text=True, cwd=REPO, timeout=900)
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    rows = list(csv.DictReader(open(tmp_path / "tip_radius.csv")))
+    assert [r["variant"] for r in rows] == ["rounded-cone-5um", "rounded-cone-10um", "rounded-cone-20um",
+                                          "rounded-cone-22um"]
+    assert rows[0]["status"].startswith("not run") and "tip_radius_mm = 0.005" in rows[0]["status"]
+    assert not (tmp_path / "rounded-cone-5um").exists()
+    assert all(r["status"] == "completed" for r in rows[1:])
+    forces = [float(r["peak_force"]) for r in rows[1:]]
+    assert forces[0] < forces[1] < forces[2]
