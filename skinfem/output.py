@@ -40,7 +40,7 @@ class History:
 
 class Fields:
     """XDMF time series of P1/DG0 fields on the mesh: displacement, von Mises stress, layer tag, contact pressure,
-    and (with cracks) the damage of the crack faces."""
+    and (with cracks) the damage of the crack faces, (with a consumed core) its eroded cells."""
 
     def __init__(self, path: Path, problem):
         msh = problem.model.mesh
@@ -63,6 +63,8 @@ class Fields:
         self.damage = dolfinx.fem.Function(self.pressure.function_space, name="crack_damage")
         self._crack_d = [dolfinx.fem.Function(c.Q) for c in self.cracks]
         self._crack_p1 = dolfinx.fem.Function(self.pressure.function_space)
+        self.erosion = problem.erosion
+        self.eroded = dolfinx.fem.Function(DG0, name="eroded") if self.erosion is not None else None
 
     def write(self, t: float, u, vm_cells: np.ndarray) -> None:
         """Write the fields at time t (s); ``u`` is the problem's displacement."""
@@ -76,7 +78,10 @@ class Fields:
             d.x.array[c.nodes] = c.damage()
             self._crack_p1.interpolate(d)
             np.maximum(self.damage.x.array, self._crack_p1.x.array, out=self.damage.x.array)
-        for f in (self.u1, self.vm, self.layer, self.pressure) + ((self.damage,) if self.cracks else ()):
+        if self.eroded is not None:  # 1 on the consumed core's eroded cells
+            self.eroded.x.array[:] = 1.0 - self.erosion.alive.x.array
+        extra = ((self.damage,) if self.cracks else ()) + ((self.eroded,) if self.eroded is not None else ())
+        for f in (self.u1, self.vm, self.layer, self.pressure) + extra:
             self.xdmf.write_function(f, t)
 
     def close(self) -> None:
@@ -111,8 +116,8 @@ def energy_plot(rows: list[dict], path: Path, title: str) -> None:
     t = [r["time_s"] for r in rows]
     with figure(path, title) as ax:
         for key in ("external_work_mJ", "elastic_energy_mJ", "contact_energy_mJ", "cohesive_stored_mJ",
-                    "cohesive_dissipation_mJ", "kinetic_energy_mJ", "damping_dissipation_mJ", "relaxed_kinetic_mJ",
-                    "energy_residual_mJ"):
+                    "cohesive_dissipation_mJ", "eroded_energy_mJ", "kinetic_energy_mJ", "damping_dissipation_mJ",
+                    "relaxed_kinetic_mJ", "energy_residual_mJ"):
             vals = [r[key] for r in rows]
             if any(vals):
                 ax.plot(t, vals, label=key.removesuffix("_mJ").replace("_", " "),

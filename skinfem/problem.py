@@ -16,6 +16,7 @@ from mpi4py import MPI
 from . import ogden
 from .cohesive import SymmetryCrack
 from .contact import PenaltyContact
+from .erosion import CoreErosion
 from .kinematics import Kinematics
 from .mesh import FACETS, Model, layer_tag
 from .needle import NUMPY, make_needle, signed_distance
@@ -43,6 +44,7 @@ class Problem:
         self.ds = ufl.Measure("ds", domain=msh, subdomain_data=model.facet_tags)
         self.layers = scene.skin.layers
         self.cracks = self._cracks()
+        self.erosion = self._erosion()
         self.visco = Viscoelasticity(self.layers, msh, self.q_dev)
         self._t_state = self._t_eval = 0.0  # time (s) of the last accepted state, and of the next evaluation
         # Contact acts on the top surface and on the crack faces as they open; on the crack faces with the
@@ -50,10 +52,11 @@ class Problem:
         # different rules, one of them custom: measured, so each facet set keeps one rule).
         self.ds_top = self.ds(FACETS["top"], metadata={"quadrature_degree": 2 * deg + 2})
         self.ds_contact = sum((c.ds for c in self.cracks), self.ds_top)
+        self.dS_exposed = ufl.Measure("dS", domain=msh, metadata={"quadrature_degree": 2 * deg + 2})
         self.bcs = self._boundary_conditions()
 
     def _cracks(self) -> list[SymmetryCrack]:
-        if not self.scene.cohesive.enabled:
+        if not self.scene.cohesive.enabled or self.model.kind == "axisymmetric":
             return []
         planes = {"plane-strain": ["crack_x"], "half": ["crack_y"],
                   "quarter": ["crack_x", "crack_y"][: self.scene.cohesive.planes]}[self.scene.skin.model]
@@ -65,6 +68,33 @@ class Problem:
                                         viscosity=self.scene.cohesive.viscosity_s,
                                         layer_laws=self.scene.layer_laws()))
         return cracks
+
+    def _erosion(self) -> CoreErosion | None:
+        """The consumed core of the axisymmetric model (see :mod:`skinfem.erosion`); None otherwise."""
+        if not (self.scene.cohesive.enabled and self.model.kind == "axisymmetric"):
+            return None
+        F = self.kin.F(self.u)
+        density = []
+        for i, layer in enumerate(self.layers):
+            W_iso, U = ogden.split_energy(F, layer.mu_MPa, layer.alpha, layer.bulk_modulus)
+            density.append((layer_tag(i, True), W_iso + U, self.scene.erosion_energy_density(layer.name)))
+        top = self.model.facet_tags.find(FACETS["top"])
+        return CoreErosion(self.model.mesh, self.model.cell_tags, top, density, self.u, self.w,
+                           max(layer.shear_modulus for layer in self.layers), self.q_dev)
+
+    @property
+    def fracture(self) -> bool:
+        """Whether the skin can break: crack planes or a consumed core."""
+        return bool(self.cracks) or self.erosion is not None
+
+    def on_surface(self, density):
+        """Integral over the surfaces the needle can touch of ``density`` (a UFL expression per reference area):
+        the top surface and the crack faces, or with erosion the living cells' top and the eroded hole's walls."""
+        if self.erosion is None:
+            return density * self.w * self.ds_contact
+        e = self.erosion
+        return (e.alive * density * self.w * self.ds_contact
+                + e.exposed(density * self.w) * self.dS_exposed)
 
     # -- energy ---------------------------------------------------------------------------------------------------
     def layer_dx(self, i: int, degree: int):
@@ -80,16 +110,22 @@ class Problem:
             prony = self.visco.layers.get(i) if viscous else None
             if prony is not None:
                 W_iso = prony.step_energy(W_iso, F)
+            if self.erosion is not None:
+                W_iso, U = self.erosion.living(W_iso), self.erosion.living(U)
             total += W_iso * self.w * self.layer_dx(i, self.q_dev) + U * self.w * self.layer_dx(i, self.q_vol)
         return total
 
     def contact_energy(self, w):
-        return self.contact.energy_density(self.kin.position(w)) * self.w * self.ds_contact
+        return self.on_surface(self.contact.energy_density(self.kin.position(w)))
 
     def energy(self, w):
         """The step's potential (mJ) whose derivative is the residual of the reversible terms: strain energy
-        (incremental viscoelastic where a layer has a Prony series) and contact penalty."""
-        return self.elastic_energy(w, viscous=True) + self.contact_energy(w)
+        (incremental viscoelastic where a layer has a Prony series) and contact penalty (and with erosion the
+        eroded cells' regularising spring)."""
+        total = self.elastic_energy(w, viscous=True) + self.contact_energy(w)
+        if self.erosion is not None:
+            total += self.erosion.spring_energy(w, self.w, self.dx(metadata={"quadrature_degree": 2}))
+        return total
 
     def cohesive_work(self, w, v):
         """Virtual work of the crack tractions (None without cracks): the non-conservative part of the residual."""
@@ -101,6 +137,8 @@ class Problem:
         displacement w."""
         for c in self.cracks:
             c.update(w)
+        if self.erosion is not None:
+            self.erosion.update(w)
         if self.visco:
             self.visco.update(self.kin.F(w))
         self._t_state = self._t_eval
@@ -138,6 +176,8 @@ class Problem:
         if move_needle:
             self.place_needle(self.scene.motion.travel(t))
         self._t_eval = t
+        if self.erosion is not None:
+            self.erosion.apply()
         self.visco.set_step(t - self._t_state)
         for c in self.cracks:
             c.set_step(t - self._t_state)
@@ -172,11 +212,11 @@ class Problem:
     # -- reported quantities --------------------------------------------------------------------------------------
     def force_form(self, w):
         """Axial force on the needle (N, + = resisting insertion), as a scalar form of displacement expression w."""
-        return self.contact.needle_force_density(self.kin.position(w), self.axis) * self.w * self.ds_contact
+        return self.on_surface(self.contact.needle_force_density(self.kin.position(w), self.axis))
 
     def contact_area_form(self, w):
         g = self.contact.gap(self.kin.position(w))
-        return ufl.conditional(ufl.lt(g, 0.0), 1.0, 0.0) * self.w * self.ds_contact
+        return self.on_surface(ufl.conditional(ufl.lt(g, 0.0), 1.0, 0.0))
 
     def nodal_gaps(self, X: np.ndarray, nodes: np.ndarray, u) -> np.ndarray:
         """Signed distance (mm) from the needle of the nodes ``nodes`` (reference coordinates X, one row each)
@@ -185,13 +225,19 @@ class Problem:
         return signed_distance(self.shape, x, float(self.tip.value), self.model.kind, ops=NUMPY)
 
     def max_penetration(self, u) -> float:
-        """Largest penetration (mm) of the top-surface nodes into the needle (0 if none)."""
+        """Largest penetration (mm) of the top-surface nodes into the needle (0 if none); with a consumed core, of
+        every node of a living cell."""
         if not hasattr(self, "_top_dofs"):
             fdim = self.model.mesh.topology.dim - 1
             self._top_dofs = dolfinx.fem.locate_dofs_topological(
                 self.V, fdim, self.model.facet_tags.find(FACETS["top"]))
             self._top_X = self.V.tabulate_dof_coordinates()[self._top_dofs, : self.gdim]
-        g = self.nodal_gaps(self._top_X, self._top_dofs, u)
+        nodes, X = self._top_dofs, self._top_X
+        if self.erosion is not None:  # the living cells' nodes: the hole's walls, not the eroded cells' top
+            nodes = np.unique(self.V.dofmap.list[self.erosion.living_cells()])
+            nodes = nodes[nodes < self.V.dofmap.index_map.size_local]
+            X = self.V.tabulate_dof_coordinates()[nodes, : self.gdim]
+        g = self.nodal_gaps(X, nodes, u)
         local = float(-np.min(g)) if g.size else 0.0
         return max(0.0, self.model.mesh.comm.allreduce(local, op=MPI.MAX))
 

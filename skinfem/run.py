@@ -71,6 +71,8 @@ class Monitor:
         self.penalty = dolfinx.fem.form(problem.contact_energy(w))
         self.cohesive = [tuple(dolfinx.fem.form(f) for f in c.energy_forms(w)) for c in problem.cracks]
         self.failed = [dolfinx.fem.form(c.failed_area_form()) for c in problem.cracks]
+        if problem.erosion is not None:  # the eroded hole's floor and wall
+            self.failed.append(dolfinx.fem.form(problem.erosion.exposed(problem.w) * problem.dS_exposed))
         self.f_vec = dolfinx.fem.petsc.create_vector(self.f_int)
         Vz = problem.V.sub(problem.axis)
         fdim = msh.topology.dim - 1
@@ -93,7 +95,11 @@ class Monitor:
         msh = self.p.model.mesh
         vm_cells = np.zeros(self.ncell)
         vmax, jmin = [], np.inf
-        for expr, cells in zip(self.vm_exprs, self.layer_cells):
+        living = self.layer_cells
+        if self.p.erosion is not None:  # the consumed core's eroded cells are no longer skin
+            alive = self.p.erosion.cell_alive()
+            living = [c[alive[c]] for c in living]
+        for expr, cells in zip(self.vm_exprs, living):
             vals = expr.eval(msh, cells).reshape(cells.size, -1) if cells.size else np.zeros((0, 1))
             vm_cells[cells] = vals.mean(axis=1) if cells.size else 0.0
             vmax.append(comm.allreduce(float(vals.max()) if vals.size else 0.0, op=MPI.MAX))
@@ -108,6 +114,7 @@ class Monitor:
         for diss, stored in self.cohesive:
             e["cohesive_dissipation_mJ"] += assemble_scalar(diss)
             e["cohesive_stored_mJ"] += assemble_scalar(stored)
+        e["eroded_energy_mJ"] = self.p.erosion.eroded_energy if self.p.erosion is not None else 0.0
         return e
 
     def crack(self, w) -> dict[str, float]:
@@ -118,6 +125,8 @@ class Monitor:
         # the crack surface of the whole body: each modelled face is half of its crack plane's (the plane-strain
         # slab and the half model hold a whole crack face: replicas 2; a quarter holds half of each: replicas 4)
         area = 0.5 * self.p.model.replicas * sum(assemble_scalar(f) for f in self.failed)
+        if self.p.erosion is not None:  # the hole's surface is the whole crack surface (a body of revolution)
+            area *= 2.0
         out = dict(crack_area_mm2=area, crack_through_mm=0.0, crack_failed_depth_mm=0.0, crack_damaged_depth_mm=0.0,
                    crack_damaged_radius_mm=0.0)
         tol = 0.1 * self.p.scene.mesh.h_path
@@ -127,6 +136,10 @@ class Monitor:
             out["crack_failed_depth_mm"] = max(out["crack_failed_depth_mm"], d[1])
             out["crack_damaged_depth_mm"] = max(out["crack_damaged_depth_mm"], d[2])
             out["crack_damaged_radius_mm"] = max(out["crack_damaged_radius_mm"], c.reach(comm))
+        if self.p.erosion is not None:  # an eroded cell is a failed one: no softening zone to report apart
+            through, deepest, radius = self.p.erosion.depths()
+            out.update(crack_through_mm=through, crack_failed_depth_mm=deepest, crack_damaged_depth_mm=deepest,
+                       crack_damaged_radius_mm=radius)
         return out
 
     def support_reaction(self) -> float:
@@ -211,7 +224,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
                + ["min_det_F", "crack_area_mm2", "crack_through_mm", "crack_failed_depth_mm", "crack_damaged_depth_mm",
                   "crack_damaged_radius_mm",
                   "external_work_mJ", "elastic_energy_mJ", "contact_energy_mJ", "cohesive_stored_mJ",
-                  "cohesive_dissipation_mJ", "kinetic_energy_mJ", "damping_dissipation_mJ",
+                  "cohesive_dissipation_mJ", "eroded_energy_mJ", "kinetic_energy_mJ", "damping_dissipation_mJ",
                   "needle_kinetic_energy_mJ", "relaxed_kinetic_mJ", "energy_residual_mJ", "step_kind",
                   "needle_velocity_mm_per_s",
                   "skin_momentum_N_s", "newton_iterations", "krylov_iterations", "cutbacks", "dt_s", "wall_s"])
@@ -261,7 +274,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
         last_vm[0] = vm_cells
         if fields is not None and info.output:
             fields.write(info.time, problem.u, vm_cells)
-        crack = f"  cracked to {row['crack_through_mm'] * 1e3:6.1f} um" if problem.cracks else ""
+        crack = f"  cracked to {row['crack_through_mm'] * 1e3:6.1f} um" if problem.fracture else ""
         say(f"  step {info.step:4d}  t = {info.time:.5g} s  depth = {row['needle_depth_mm'] * 1e3:7.2f} um  "
             f"F = {row['reaction_force_N'] * 1e3:9.4f} mN{crack}  Newton {info.newton}  cutbacks {info.cutbacks}"
             f"{'  ' + hybrid.kind if hybrid and hybrid.kind != 'static' else ''}")
@@ -288,7 +301,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     edge = (scene.cohesive.radius_mm - meshing.size_field(scene)(scene.cohesive.radius_mm, 0.0, 0.0)
             if scene.skin.dim == 3 else None)
     found = puncture_events.detect(rows, scene.skin.layers[0].thickness_mm, edge)
-    if problem.cracks and found:  # events.csv and the summary are for runs that can puncture
+    if problem.fracture and found:  # events.csv and the summary are for runs that can puncture
         if out is not None and comm.rank == 0:
             puncture_events.write(found, out / "events.csv")
         say("skinfem: events\n" + puncture_events.summary(found))
@@ -348,6 +361,7 @@ def run_or_stop(scene, out=None, log=None) -> tuple[RunResult, str]:
 
 
 ENERGY_TERMS = ("elastic_energy_mJ", "contact_energy_mJ", "cohesive_stored_mJ", "cohesive_dissipation_mJ",
+                "eroded_energy_mJ",
                 "kinetic_energy_mJ", "damping_dissipation_mJ", "relaxed_kinetic_mJ")
 
 

@@ -146,11 +146,12 @@ class Skin(_Strict):
 
 
 class LayerFracture(_Strict):
-    """Mode I fracture properties of one layer's part of the crack (None: the section's). Symmetry-plane cracks
-    open in pure mode I, so only these act there."""
+    """Fracture properties of one layer's part of the crack (None: the section's). Symmetry-plane cracks open in
+    pure mode I, so only the mode I ones act there; the axisymmetric consumed core uses only the shear toughness."""
 
     normal_strength_MPa: float | None = Field(default=None, gt=0.0)
     normal_toughness_J_per_m2: float | None = Field(default=None, gt=0.0)
+    shear_toughness_J_per_m2: float | None = Field(default=None, gt=0.0)
 
 
 class Cohesive(_Strict):
@@ -161,13 +162,15 @@ class Cohesive(_Strict):
 
     ``enabled``: the crack faces are the model's symmetry plane(s) inside the cylinder (plane strain: the line
     x = 0; half: y = 0; quarter: x = 0, or x = 0 and y = 0 with ``planes = 2``, a cross-shaped crack); the
-    axisymmetric model has no crack plane. Initial stiffness K = stiffness_factor x E_top / h_path unless
-    ``stiffness_N_per_mm3`` is given (a numerical parameter of the intrinsic law: large enough that the intact
-    interface adds no visible compliance). ``viscosity_s`` > 0: viscous regularisation of the softening (Abaqus'
-    viscosity coefficient, s), off by default. ``layers``: per-layer mode I properties by layer name, e.g.
-    ``layers = {dermis = {normal_strength_MPa = 0.05}}`` (the paper uses one law for both layers); such a layer's
-    initial stiffness scales with its own modulus (stiffness_factor x E_layer / h_path), unless
-    ``stiffness_N_per_mm3`` fixes one K for all."""
+    axisymmetric model has no crack plane: there the cylinder's core is consumed where its strain energy density
+    reaches 2 Gc / radius_mm, Gc the shear toughness (see :mod:`skinfem.erosion`). Initial stiffness
+    K = stiffness_factor x E_top / h_path unless ``stiffness_N_per_mm3`` is given (a numerical parameter of the
+    intrinsic law: large enough that the intact interface adds no visible compliance). ``viscosity_s`` > 0: viscous
+    regularisation of the softening (Abaqus' viscosity coefficient, s), off by default. ``layers``: per-layer
+    properties by layer name, e.g. ``layers = {dermis = {normal_strength_MPa = 0.05}}`` (the paper uses one law for
+    both layers): mode I for a symmetry-plane crack, whose stiffness then scales with the layer's own modulus
+    (stiffness_factor x E_layer / h_path) unless ``stiffness_N_per_mm3`` fixes one K for all; the shear toughness
+    for the axisymmetric core."""
 
     radius_mm: float = Field(default=0.025, gt=0.0)
     depth_mm: float = Field(default=0.8, gt=0.0)
@@ -407,9 +410,16 @@ class Scene(_Strict):
         if self.cohesive.depth_mm > depth + 1e-12:
             raise ValueError(f"cohesive.depth_mm = {self.cohesive.depth_mm} must be <= skin depth {depth:.4g} mm")
         if self.cohesive.enabled:
-            if skin.model == "axisymmetric":
-                raise ValueError("cohesive.enabled = true needs a crack plane: skin.model = 'axisymmetric' has none "
-                                 "(use 'plane-strain', 'half' or 'quarter')")
+            for name, own in self.cohesive.layers.items():
+                axi = skin.model == "axisymmetric"
+                unused = (["normal_strength_MPa", "normal_toughness_J_per_m2"] if axi
+                          else ["shear_toughness_J_per_m2"])
+                given = [k for k in unused if getattr(own, k) is not None]
+                why = ("its consumed core uses the shear toughness only" if axi
+                       else "a symmetry-plane crack is pure mode I")
+                if given:
+                    raise ValueError(f"cohesive.layers.{name}.{given[0]} does not act in skin.model = "
+                                     f"{skin.model!r} ({why})")
             if self.cohesive.planes == 2 and skin.model != "quarter":
                 raise ValueError(f"cohesive.planes = 2 (cross-shaped crack) needs skin.model = 'quarter', "
                                  f"not {skin.model!r}")
@@ -449,6 +459,14 @@ class Scene(_Strict):
             return law
         return dataclasses.replace(law, Tn=own.normal_strength_MPa or law.Tn,
                                    Gn=1e-3 * own.normal_toughness_J_per_m2 if own.normal_toughness_J_per_m2 else law.Gn)
+
+    def erosion_energy_density(self, layer: str) -> float:
+        """The axisymmetric core's critical strain energy density in the named layer, 2 Gc / Rc (MPa), Gc its shear
+        toughness (N/mm) and Rc the cohesive radius (mm): see :mod:`skinfem.erosion`."""
+        own = self.cohesive.layers.get(layer)
+        G = (own.shear_toughness_J_per_m2 if own and own.shear_toughness_J_per_m2
+             else self.cohesive.shear_toughness_J_per_m2)
+        return 2.0 * 1e-3 * G / self.cohesive.radius_mm
 
     def layer_laws(self) -> list[tuple[float, object]]:
         """[(depth of the layer's bottom (mm), its cohesive law)] from the top down."""

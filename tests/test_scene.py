@@ -67,7 +67,10 @@ BAD = [
     ({"solver": {"rho_infinity": 1.5}}, "solver.rho_infinity", "1.5", "less than or equal to 1"),
     ({"motion": {"final_depth_mm": None, "final_time_s": None}}, "motion", "", "final_time_s or final_depth_mm"),
     ({"tittle": "x"}, "tittle", "", "unknown key"),
-    ({"cohesive": {"enabled": True}}, "scene", "axisymmetric", "plane-strain"),
+    ({"cohesive": {"enabled": True, "layers": {"dermis": {"normal_strength_MPa": 0.01}}}}, "scene",
+     "dermis.normal_strength_MPa", "shear toughness only"),
+    ({"skin": {"model": "plane-strain"}, "cohesive": {"enabled": True, "layers": {"dermis": {
+        "shear_toughness_J_per_m2": 1.0}}}}, "scene", "shear_toughness_J_per_m2", "pure mode I"),
     ({"skin": {"model": "half"}, "cohesive": {"enabled": True, "planes": 2}}, "scene", "planes = 2", "quarter"),
     ({"cohesive": {"planes": 3}}, "cohesive.planes", "3", "1 or 2"),
     ({"skin": {"model": "half"}, "cohesive": {"enabled": True, "stiffness_N_per_mm3": 2.9}}, "scene", "0.2529",

@@ -1,0 +1,153 @@
+"""Axisymmetric puncture: the cohesive cylinder's core consumed as it fails (the paper's deleted cohesive elements).
+
+A planar crack through the axis is not axisymmetric; a hole is. The core r < Rc of the cohesive cylinder is made
+of cells that are deleted (eroded) when their mean strain energy density reaches
+
+    W_c = 2 Gc / Rc     (MPa = mJ/mm^3)
+
+the toughness of the crack a consumed slab creates, calibrated per created crack area: eroding the core over a
+height dz opens the wall of the hole, 2 pi Rc dz, at the cost Gc per unit area, and the slab holds pi Rc^2 dz of
+volume. Gc is the mode II (shear) toughness: the wall is sheared as the needle pushes the core down (Shergold &
+Fleck's ring crack). W_c does not depend on the element size, so neither does the dissipation per unit depth once
+the core is consumed across its radius (the prototype that calibrated per cell area, Gc/h, was mesh-dependent).
+
+An eroded cell keeps no strain energy and no contact; the needle touches the surfaces that bound the living cells:
+the top surface where its cell lives and every interior facet between a living and an eroded cell (the hole's
+floor and wall). Its nodes that no living cell holds are kept in place by a linear spring of 1e-6 of the stiffest
+layer's shear modulus about the last accepted state (no singular tangent, nothing measurable on the living cells).
+Only the front erodes: a core cell with a facet on the top surface or on the hole, so the hole grows from the
+surface under the needle (the energy density under a rounded tip peaks below the surface: without the rule the core
+erodes from inside first, a void under a skin the tip then pushes in, which Newton cannot follow). Cells found past
+W_c in an accepted state are eroded at the start of the next step, so a reported state is always an equilibrium of
+the cells it shows; their strain energy at that moment is counted as eroded (dissipated). The elastic energy the
+rest releases as they go is not: a quasi-static step loses it (it shows in the energy residual, as the kinetic
+energy of a real snap would be damped).
+"""
+
+from __future__ import annotations
+
+import dolfinx
+import dolfinx.fem.petsc
+import numpy as np
+import ufl
+from mpi4py import MPI
+
+#: The eroded cells' spring, a fraction of the stiffest layer's shear modulus (regularisation only).
+SPRING = 1e-6
+
+
+class CoreErosion:
+    """``density``: (cell tag, UFL strain energy density (MPa) of the displacement u, its W_c (MPa)) per core layer;
+    ``top_facets``: the top surface's; ``weight``: the volume factor (2 pi r); ``mu``: the stiffest shear modulus.
+    Only the front erodes: a core cell with a facet on the top surface or on the hole (the hole grows from its
+    surface, as the core is consumed under the needle, never as a void inside)."""
+
+    def __init__(self, msh: dolfinx.mesh.Mesh, cell_tags, top_facets: np.ndarray,
+                 density: list[tuple[int, object, float]], u, weight, mu: float, degree: int):
+        self.msh, self.u = msh, u
+        tdim = msh.topology.dim
+        DG0 = dolfinx.fem.functionspace(msh, ("DG", 0))
+        self.alive = dolfinx.fem.Function(DG0, name="alive")
+        self.alive.x.array[:] = 1.0
+        self._dof = DG0.dofmap.list.ravel()  # the DG0 dof of each cell (local, then ghost)
+        self.u_ref = dolfinx.fem.Function(u.function_space)  # last accepted state (the eroded cells' spring)
+        self.mu_spring = SPRING * mu
+        n_local = msh.topology.index_map(tdim).size_local
+        q = ufl.TestFunction(DG0)
+        dx = ufl.Measure("dx", domain=msh, subdomain_data=cell_tags, metadata={"quadrature_degree": degree})
+        self.core = np.concatenate([cell_tags.find(tag) for tag, _, _ in density]).astype(np.int32)
+        self.core = self.core[self.core < n_local]
+        self.critical = np.full(n_local, np.inf)
+        for tag, _, Wc in density:
+            cells = cell_tags.find(tag)
+            self.critical[cells[cells < n_local]] = Wc
+        self._energy = dolfinx.fem.form(sum(W * q * weight * dx(tag) for tag, W, _ in density))
+        self._volume = dolfinx.fem.form(q * weight * dx)
+        self._vec = dolfinx.fem.petsc.create_vector(self._energy)
+        self.volume = self._assemble(self._volume)
+        self.pending = np.zeros(0, dtype=np.int32)
+        self.eroded_energy = 0.0  # mJ, of the modelled body
+        # cell geometry for the depths: reference vertex coordinates of each local cell
+        x = msh.geometry.x[msh.geometry.dofmap[:n_local]]
+        self._r_min, self._r_max = x[:, :, 0].min(axis=1), x[:, :, 0].max(axis=1)
+        self._z_top, self._bottom = 0.0 - x[:, :, 1].max(axis=1), 0.0 - x[:, :, 1].min(axis=1)  # depths (mm)
+        self._axis = np.flatnonzero(self._r_min < 1e-9 * max(1.0, float(np.abs(x).max())))
+        self._axis = np.intersect1d(self._axis, self.core)
+        # the front: a core cell can erode once one of its facets bounds the hole (or is the top surface)
+        msh.topology.create_connectivity(tdim, tdim - 1)
+        msh.topology.create_connectivity(tdim - 1, tdim)
+        c2f = msh.topology.connectivity(tdim, tdim - 1)
+        self._f2c = msh.topology.connectivity(tdim - 1, tdim)
+        nf = msh.topology.index_map(tdim - 1).size_local + msh.topology.index_map(tdim - 1).num_ghosts
+        self._top = np.zeros(nf, dtype=bool)
+        self._top[top_facets] = True
+        self._core_facets = [c2f.links(c) for c in self.core]
+
+    def _assemble(self, form) -> np.ndarray:
+        with self._vec.localForm() as loc:
+            loc.set(0.0)
+        dolfinx.fem.petsc.assemble_vector(self._vec, form)
+        self._vec.ghostUpdate(addv=1, mode=1)  # ADD_VALUES, REVERSE
+        return self._vec.array_r[self._dof[: self.critical.size]]
+
+    # -- forms ----------------------------------------------------------------------------------------------------
+    def living(self, integrand):
+        """``integrand`` on living cells, 0 on eroded ones (an eroded cell may be inverted: no NaN from it)."""
+        return ufl.conditional(ufl.gt(self.alive, 0.5), integrand, 0.0)
+
+    def spring_energy(self, w, weight, dx):
+        """The eroded cells' regularising spring (mJ): 1/2 mu_s |grad(w - u_ref)|^2 on eroded cells."""
+        g = ufl.grad(w - self.u_ref)
+        return 0.5 * self.mu_spring * (1.0 - self.alive) * ufl.inner(g, g) * weight * dx
+
+    def exposed(self, f):
+        """``f`` on the interior facets between a living and an eroded cell (restricted from either side)."""
+        return abs(self.alive("+") - self.alive("-")) * f("+")
+
+    def living_cells(self) -> np.ndarray:
+        """This rank's cells (local and ghost) that are not eroded."""
+        return np.flatnonzero(self.cell_alive()).astype(np.int32)
+
+    def cell_alive(self) -> np.ndarray:
+        """Whether each of this rank's cells (local, then ghost) is living."""
+        return self.alive.x.array[self._dof] > 0.5
+
+    # -- history --------------------------------------------------------------------------------------------------
+    def update(self, u: dolfinx.fem.Function) -> None:
+        """An accepted state: mark its core cells past W_c for erosion at the next step; re-anchor the springs."""
+        self.u_ref.x.array[:] = u.x.array
+        density = self._assemble(self._energy) / np.maximum(self.volume, 1e-300)
+        alive = self.cell_alive()
+        live = alive[self.core]
+        front = np.array([any(self._top[f] or not alive[self._f2c.links(f)].all() for f in facets)
+                          for facets in self._core_facets], dtype=bool)
+        hit = self.core[live & front & (density[self.core] >= self.critical[self.core])]
+        self.pending = hit
+        self._pending_energy = float((density[hit] * self.volume[hit]).sum())
+
+    def apply(self) -> int:
+        """Erode the marked cells (the start of a step); the number eroded over all ranks."""
+        n = self.msh.comm.allreduce(int(self.pending.size), op=MPI.SUM)
+        if n:
+            self.alive.x.array[self._dof[self.pending]] = 0.0
+            self.alive.x.scatter_forward()
+            self.eroded_energy += self.msh.comm.allreduce(self._pending_energy, op=MPI.SUM)
+        self.pending = np.zeros(0, dtype=np.int32)
+        self._pending_energy = 0.0
+        return n
+
+    # -- reported -------------------------------------------------------------------------------------------------
+    def depths(self) -> tuple[float, float, float]:
+        """(hole from the surface down along the axis, deepest eroded cell, farthest eroded cell from the axis)
+        in mm of the reference configuration."""
+        comm = self.msh.comm
+        dead = ~self.cell_alive()[: self.critical.size]
+        axis_alive = self._axis[~dead[self._axis]]
+        first_alive = float(self._z_top[axis_alive].min()) if axis_alive.size else np.inf
+        through = comm.allreduce(first_alive, op=MPI.MIN)
+        eroded = np.flatnonzero(dead)
+        deepest = comm.allreduce(float(self._bottom[eroded].max()) if eroded.size else 0.0, op=MPI.MAX)
+        if not np.isfinite(through):  # the whole core column eroded
+            through = deepest
+        radius = comm.allreduce(float(self._r_max[eroded].max()) if eroded.size else 0.0, op=MPI.MAX)
+        return through, deepest, radius

@@ -1,0 +1,63 @@
+"""The axisymmetric puncture model: the cohesive cylinder's core consumed where its strain energy density reaches
+2 Gc / Rc (skinfem.erosion), on the paper's scene with a coarse mesh.
+
+Physics checked: until the first cell erodes the model is the intact skin (the same force history as without
+fracture, within the Newton tolerance: the living-cell and hole-surface terms add nothing); erosion starts at the
+surface under the tip and the hole grows down the axis from there, within the core; the needle force falls as the
+core under the tip is consumed; the eroded energy only grows, and no energy is created (work >= stored + eroded)."""
+
+from __future__ import annotations
+
+import functools
+import math
+from pathlib import Path
+
+from skinfem.run import run
+from skinfem.scene import load_scene
+
+SCENE = Path(__file__).resolve().parent.parent / "demos" / "paper.toml"
+COARSE = ['solver.analysis="hybrid"', 'solver.snap="dynamic-relaxation"', "solver.dt_max_s=0.02",
+          "solver.dt_initial_s=0.01", "mesh.size_path_mm=0.01", "output.xdmf=false", "output.render=false", "output.plots=false"]
+
+
+@functools.cache
+def _run(erosion: bool, depth: float):
+    scene = load_scene(SCENE, COARSE + [f"cohesive.enabled={str(erosion).lower()}", f"motion.final_depth_mm={depth}"])
+    return scene, run(scene, None, log=lambda m: None)
+
+
+def test_intact_until_the_first_cell_erodes():
+    _, intact = _run(False, 0.08)
+    _, eroding = _run(True, 0.095)
+    before = [r for r in eroding.rows if r["eroded_energy_mJ"] == 0.0 and r["crack_failed_depth_mm"] == 0.0]
+    assert len(before) >= 10
+    for a, b in zip(intact.rows, before):
+        assert a["time_s"] == b["time_s"]
+        # within the Newton tolerance (the residuals differ in rounding, so the iterates do)
+        assert math.isclose(a["reaction_force_N"], b["reaction_force_N"], rel_tol=1e-5)
+        assert math.isclose(a["elastic_energy_mJ"], b["elastic_energy_mJ"], rel_tol=1e-5)
+
+
+def test_the_core_is_consumed_from_the_surface_down():
+    scene, result = _run(True, 0.095)
+    rows = result.rows
+    first = next(i for i, r in enumerate(rows) if r["crack_failed_depth_mm"] > 0.0)
+    assert rows[first]["crack_failed_depth_mm"] <= 2.0 * scene.mesh.h_path  # it starts at the surface
+    through = [r["crack_through_mm"] for r in rows[first:]]
+    assert through[-1] > 2.0 * scene.mesh.h_path and all(b >= a for a, b in zip(through, through[1:]))
+    assert all(r["crack_through_mm"] <= r["crack_failed_depth_mm"] + 1e-12 for r in rows)
+    assert rows[-1]["crack_damaged_radius_mm"] <= scene.cohesive.radius_mm + 1e-12  # only the core erodes
+    peak = max(r["reaction_force_N"] for r in rows)
+    assert rows[-1]["reaction_force_N"] < 0.9 * peak  # the consumed core no longer carries the tip
+
+
+def test_eroded_energy_and_balance():
+    scene, result = _run(True, 0.095)
+    rows = result.rows
+    # 2 Gc / Rc with the paper's mode II toughness, 33.664 J/m^2 = 0.033664 N/mm, and Rc = 25 um: 2.69 MPa
+    assert math.isclose(scene.erosion_energy_density("epidermis"), 2 * 33.664e-3 / 0.025)
+    eroded = [r["eroded_energy_mJ"] for r in rows]
+    assert eroded[-1] > 0.0 and all(b >= a for a, b in zip(eroded, eroded[1:]))  # dissipated for good
+    for r in rows:  # the rest's released energy is lost in the quasi-static steps, never created
+        stored = r["elastic_energy_mJ"] + r["contact_energy_mJ"] + r["eroded_energy_mJ"]
+        assert r["external_work_mJ"] >= stored - 1e-3 * abs(r["external_work_mJ"])
