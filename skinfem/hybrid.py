@@ -30,6 +30,8 @@ from .stepping import Stepper
 
 #: The longest run of dynamic steps between two attempts to return to quasi-static stepping.
 MAX_WAIT = 32
+#: Passes of ``settle`` within one step at most (one eroded front layer each); the rest waits for the next step.
+MAX_SETTLE = 200
 
 
 class _Relaxer:
@@ -197,8 +199,10 @@ class QuasiStaticWithSnaps(Stepper):
     alpha-level of a dynamic one); ``kind`` says which kind of step that was, ``snaps`` counts the steps
     quasi-static Newton could not take and ``relaxed_kinetic`` sums the kinetic energy removed on the returns."""
 
-    def __init__(self, static: QuasiStatic, dynamic: GeneralizedAlpha, relaxation: Relaxation | None = None):
+    def __init__(self, static: QuasiStatic, dynamic: GeneralizedAlpha, relaxation: Relaxation | None = None,
+                 settle=None):
         self.qs, self.ga, self.relax = static, dynamic, relaxation
+        self.settle = settle
         self.u = static.u
         self.u_report = dolfinx.fem.Function(self.u.function_space, name="displacement_balanced")
         self.kind = "static"  # the last accepted step: static, relaxed (a snap solved by relaxation) or dynamic
@@ -241,6 +245,32 @@ class QuasiStaticWithSnaps(Stepper):
         (self.qs if self._attempt == "static" else self.ga).predict(t, dt)
 
     def solve(self, t, dt):
+        stats = self._solve(t, dt)
+        if self.settle is not None and self._attempt != "dynamic":
+            self._settle(stats)
+        return stats
+
+    def _settle(self, stats: SolveStats) -> None:
+        """Re-balance at the step's load as long as ``settle(u)`` changes the body (cells eroded): a hole that runs
+        at a fixed needle position is crossed within the step, each pass solved statically or, failing that, by
+        the relaxation from the last balanced state."""
+        for _ in range(MAX_SETTLE):
+            if not self.settle(self.u):
+                return
+            balanced = self.u.x.array.copy()
+            try:
+                more = self.qs.solver.solve(fallback=balanced)
+            except (SolverError, FloatingPointError):
+                if self.relax is None:
+                    raise
+                self.u.x.array[:] = balanced
+                more = self.relax.solve(self.qs.solver)
+                self.snaps += 1
+                self._attempt = "relaxed"
+            stats.newton += more.newton
+            stats.krylov += more.krylov
+
+    def _solve(self, t, dt):
         if self._attempt == "dynamic":
             return self.ga.solve(t, dt)
         try:

@@ -143,6 +143,12 @@ class Problem:
             self.visco.update(self.kin.F(w))
         self._t_state = self._t_eval
 
+    def erode(self, w: dolfinx.fem.Function) -> bool:
+        """Erode now the core cells the balanced state w has taken past their critical energy density (see
+        :mod:`skinfem.erosion`); whether any went (the state must then be balanced again)."""
+        self.erosion.update(w)
+        return self.erosion.apply() > 0
+
     def mass(self, a, v):
         """Consistent mass form: integral of rho a.v (t/mm^3 x mm/s^2 x mm = N mm... per unit v)."""
         return sum(layer.density_t_per_mm3 * ufl.inner(a, v) * self.w * self.layer_dx(i, 2 * self.scene.mesh.degree)

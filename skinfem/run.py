@@ -186,7 +186,7 @@ def _steppers(scene, problem, analysis: str, say=None):
                                **{k: v for k, v in kw.items() if k != "history"})
         elif sv.snap == "dynamic-relaxation":
             relax = DynamicRelaxation(log=say)
-        stepper = QuasiStaticWithSnaps(static, skin, relax)
+        stepper = QuasiStaticWithSnaps(static, skin, relax, settle=problem.erode if problem.erosion else None)
         return stepper, skin, stepper.u_report
     if not impact:
         return skin, skin, skin.u_alpha_out

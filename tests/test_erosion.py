@@ -42,10 +42,11 @@ def test_the_core_is_consumed_from_the_surface_down():
     scene, result = _run(True, 0.095)
     rows = result.rows
     first = next(i for i, r in enumerate(rows) if r["crack_failed_depth_mm"] > 0.0)
-    assert rows[first]["crack_failed_depth_mm"] <= 2.0 * scene.mesh.h_path  # it starts at the surface
+    h = scene.mesh.h_path
+    for r in rows[first:]:  # a hole open from the surface: down the axis to within 2 elements of its deepest cell
+        assert r["crack_failed_depth_mm"] - 2.0 * h <= r["crack_through_mm"] <= r["crack_failed_depth_mm"] + 1e-12
     through = [r["crack_through_mm"] for r in rows[first:]]
-    assert through[-1] > 2.0 * scene.mesh.h_path and all(b >= a for a, b in zip(through, through[1:]))
-    assert all(r["crack_through_mm"] <= r["crack_failed_depth_mm"] + 1e-12 for r in rows)
+    assert through[-1] > 2.0 * h and all(b >= a for a, b in zip(through, through[1:]))
     assert rows[-1]["crack_damaged_radius_mm"] <= scene.cohesive.radius_mm + 1e-12  # only the core erodes
     peak = max(r["reaction_force_N"] for r in rows)
     assert rows[-1]["reaction_force_N"] < 0.9 * peak  # the consumed core no longer carries the tip
