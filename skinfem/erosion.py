@@ -31,6 +31,7 @@ import dolfinx.fem.petsc
 import numpy as np
 import ufl
 from mpi4py import MPI
+from petsc4py import PETSc
 
 #: The eroded cells' spring, a fraction of the stiffest layer's shear modulus (regularisation only).
 SPRING = 1e-6
@@ -87,7 +88,7 @@ class CoreErosion:
         with self._vec.localForm() as loc:
             loc.set(0.0)
         dolfinx.fem.petsc.assemble_vector(self._vec, form)
-        self._vec.ghostUpdate(addv=1, mode=1)  # ADD_VALUES, REVERSE
+        self._vec.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         return self._vec.array_r[self._dof[: self.critical.size]]
 
     # -- forms ----------------------------------------------------------------------------------------------------

@@ -17,6 +17,7 @@ import dolfinx.fem.petsc
 import numpy as np
 import ufl
 from mpi4py import MPI
+from petsc4py import PETSc
 
 from . import events as puncture_events
 from . import mesh as meshing
@@ -78,7 +79,11 @@ class Monitor:
         fdim = msh.topology.dim - 1
         dofs = dolfinx.fem.locate_dofs_topological(Vz, fdim, problem.fixed_facets)
         nown = problem.V.dofmap.index_map.size_local * problem.V.dofmap.index_map_bs
-        self.fixed_z = dofs[dofs < nown]
+        # a dof owned here may lie on fixed facets only another rank holds: mark on every rank, gather at the owner
+        marker = dolfinx.fem.Function(problem.V)
+        marker.x.array[dofs] = 1.0
+        marker.x.scatter_reverse(dolfinx.la.InsertMode.add)
+        self.fixed_z = np.flatnonzero(marker.x.array[:nown] > 0.0).astype(np.int32)
         cell = msh.basix_cell()
         pts, _ = basix.make_quadrature(cell, problem.stress_points_degree)
         vms, J = problem.stress_expression(w)
@@ -147,7 +152,7 @@ class Monitor:
         with self.f_vec.localForm() as fl:
             fl.set(0.0)
         dolfinx.fem.petsc.assemble_vector(self.f_vec, self.f_int)
-        self.f_vec.ghostUpdate(addv=1, mode=1)  # ADD_VALUES, REVERSE
+        self.f_vec.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         local = float(self.f_vec.array_r[self.fixed_z].sum())
         return self.p.model.mesh.comm.allreduce(local, op=MPI.SUM)
 

@@ -1,5 +1,6 @@
 """Serial and `mpirun -n 2` runs of the same scene give the same force history (1e-6 relative), with the
-cohesive crack too (damage starts at about 28 um of travel in the plane-strain case), and for an impact into
+cohesive crack too (damage starts at about 28 um of travel in the plane-strain case), with the axisymmetric core
+eroding (the hole runs through the ranks' ghost cells), and for an impact into
 viscoelastic skin (the needle's own dynamics and the quadrature-point internal variables)."""
 
 from __future__ import annotations
@@ -22,6 +23,9 @@ CASES = {
                 "mesh.size_far_mm=0.1", "mesh.fine_radius_mm=0.03"],
     "crack": ['skin.model="plane-strain"', "cohesive.enabled=true", "motion.final_depth_mm=0.07",
               "mesh.size_path_mm=0.008"],
+    "erosion": ["cohesive.enabled=true", 'solver.analysis="hybrid"', 'solver.snap="dynamic-relaxation"',
+                "mesh.size_path_mm=0.01", "solver.dt_max_s=0.02", "solver.dt_initial_s=0.01",
+                "motion.final_depth_mm=0.078"],
     "impact-viscoelastic": ['motion.drive="impact"', "motion.impact_velocity_mm_per_s=1000", "motion.final_time_s=4e-5",
                             "motion.final_depth_mm=0.03", "solver.dt_max_s=2e-6", "mesh.refine=0.5",
                             "skin.layers.1.prony=[{g = 0.3, tau_s = 1e-5}]"],
@@ -45,8 +49,10 @@ def test_serial_equals_two_ranks(kind, tmp_path):
     for a, b in zip(serial, parallel):
         assert float(b["time_s"]) == pytest.approx(a["time_s"], rel=1e-9)
         for key in ("reaction_force_N", "support_reaction_N", "contact_area_mm2", "cohesive_dissipation_mJ",
-                    "needle_velocity_mm_per_s", "kinetic_energy_mJ"):
+                    "needle_velocity_mm_per_s", "kinetic_energy_mJ", "eroded_energy_mJ", "crack_through_mm"):
             assert float(b[key]) == pytest.approx(a[key], rel=1e-6, abs=1e-12), key
     assert (tmp_path / "mpi" / "fields.xdmf").exists()
     if kind == "crack":
         assert serial[-1]["cohesive_dissipation_mJ"] > 0  # the crack did start to open
+    if kind == "erosion":  # the axisymmetric core eroded, the hole cascading within a step across the ranks
+        assert serial[-1]["eroded_energy_mJ"] > 0 and serial[-1]["crack_through_mm"] > 0.02
