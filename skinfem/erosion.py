@@ -45,7 +45,7 @@ class CoreErosion:
 
     def __init__(self, msh: dolfinx.mesh.Mesh, cell_tags, top_facets: np.ndarray,
                  density: list[tuple[int, object, float]], u, weight, mu: float, degree: int):
-        self.msh, self.u = msh, u
+        self.msh = msh
         tdim = msh.topology.dim
         DG0 = dolfinx.fem.functionspace(msh, ("DG", 0))
         self.alive = dolfinx.fem.Function(DG0, name="alive")
@@ -66,7 +66,8 @@ class CoreErosion:
         self._volume = dolfinx.fem.form(q * weight * dx)
         self._vec = dolfinx.fem.petsc.create_vector(self._energy)
         self.volume = self._assemble(self._volume)
-        self.pending = np.zeros(0, dtype=np.int32)
+        self.pending = np.zeros(0, dtype=np.int32)  # this rank's cells to erode at the next apply()
+        self._pending_energy = 0.0  # their strain energy (mJ)
         self.eroded_energy = 0.0  # mJ, of the modelled body
         # cell geometry for the depths: reference vertex coordinates of each local cell
         x = msh.geometry.x[msh.geometry.dofmap[:n_local]]
