@@ -77,13 +77,11 @@ class CoreErosion:
         self._axis = np.intersect1d(self._axis, self.core)
         # the front: a core cell can erode once one of its facets bounds the hole (or is the top surface)
         msh.topology.create_connectivity(tdim, tdim - 1)
-        msh.topology.create_connectivity(tdim - 1, tdim)
         c2f = msh.topology.connectivity(tdim, tdim - 1)
-        self._f2c = msh.topology.connectivity(tdim - 1, tdim)
+        self._c2f = c2f.array.reshape(c2f.num_nodes, -1)  # the facets of each cell (local, then ghost)
         nf = msh.topology.index_map(tdim - 1).size_local + msh.topology.index_map(tdim - 1).num_ghosts
         self._top = np.zeros(nf, dtype=bool)
         self._top[top_facets] = True
-        self._core_facets = [c2f.links(c) for c in self.core]
 
     def _assemble(self, form) -> np.ndarray:
         with self._vec.localForm() as loc:
@@ -120,10 +118,10 @@ class CoreErosion:
         self.u_ref.x.array[:] = u.x.array
         density = self._assemble(self._energy) / np.maximum(self.volume, 1e-300)
         alive = self.cell_alive()
-        live = alive[self.core]
-        front = np.array([any(self._top[f] or not alive[self._f2c.links(f)].all() for f in facets)
-                          for facets in self._core_facets], dtype=bool)
-        hit = self.core[live & front & (density[self.core] >= self.critical[self.core])]
+        bounding = self._top.copy()  # the top surface and every facet of an eroded cell
+        bounding[self._c2f[~alive]] = True
+        front = bounding[self._c2f[self.core]].any(axis=1)
+        hit = self.core[alive[self.core] & front & (density[self.core] >= self.critical[self.core])]
         self.pending = hit
         self._pending_energy = float((density[hit] * self.volume[hit]).sum())
 

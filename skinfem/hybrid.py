@@ -264,11 +264,16 @@ class QuasiStaticWithSnaps(Stepper):
                 if self.relax is None:
                     raise
                 self.u.x.array[:] = balanced
-                more = self.relax.solve(self.qs.solver)
-                self.snaps += 1
-                self._attempt = "relaxed"
+                more = self._relax()
             stats.newton += more.newton
             stats.krylov += more.krylov
+
+    def _relax(self) -> SolveStats:
+        """A snap solved by the relaxation from the current state: counted, and the step marked relaxed."""
+        stats = self.relax.solve(self.qs.solver)
+        self.snaps += 1
+        self._attempt = "relaxed"
+        return stats
 
     def _solve(self, t, dt):
         if self._attempt == "dynamic":
@@ -282,10 +287,8 @@ class QuasiStaticWithSnaps(Stepper):
                 raise
         self.qs.restore()
         if self.relax is not None:  # the snap as a static step solved by relaxation from the last equilibrium
-            stats = self.relax.solve(self.qs.solver)
-            self.snaps += 1
+            stats = self._relax()
             stats.newton += failed
-            self._attempt = "relaxed"
             return stats
         if self.dynamic:  # still snapping: wait longer before the next attempt
             self._wait, self._since = min(2 * self._wait, MAX_WAIT), 0

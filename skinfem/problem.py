@@ -242,7 +242,9 @@ class Problem:
         if self.erosion is not None:  # the living cells' nodes: the hole's walls, not the eroded cells' top
             nodes = np.unique(self.V.dofmap.list[self.erosion.living_cells()])
             nodes = nodes[nodes < self.V.dofmap.index_map.size_local]
-            X = self.V.tabulate_dof_coordinates()[nodes, : self.gdim]
+            if not hasattr(self, "_node_X"):
+                self._node_X = self.V.tabulate_dof_coordinates()[:, : self.gdim]
+            X = self._node_X[nodes]
         g = self.nodal_gaps(X, nodes, u)
         local = float(-np.min(g)) if g.size else 0.0
         return max(0.0, self.model.mesh.comm.allreduce(local, op=MPI.MAX))

@@ -72,8 +72,8 @@ class Monitor:
         self.penalty = dolfinx.fem.form(problem.contact_energy(w))
         self.cohesive = [tuple(dolfinx.fem.form(f) for f in c.energy_forms(w)) for c in problem.cracks]
         self.failed = [dolfinx.fem.form(c.failed_area_form()) for c in problem.cracks]
-        if problem.erosion is not None:  # the eroded hole's floor and wall
-            self.failed.append(dolfinx.fem.form(problem.erosion.exposed(problem.w) * problem.dS_exposed))
+        self.hole = (dolfinx.fem.form(problem.erosion.exposed(problem.w) * problem.dS_exposed)  # walls and floor
+                     if problem.erosion is not None else None)
         self.f_vec = dolfinx.fem.petsc.create_vector(self.f_int)
         Vz = problem.V.sub(problem.axis)
         fdim = msh.topology.dim - 1
@@ -130,8 +130,8 @@ class Monitor:
         # the crack surface of the whole body: each modelled face is half of its crack plane's (the plane-strain
         # slab and the half model hold a whole crack face: replicas 2; a quarter holds half of each: replicas 4)
         area = 0.5 * self.p.model.replicas * sum(assemble_scalar(f) for f in self.failed)
-        if self.p.erosion is not None:  # the hole's surface is the whole crack surface (a body of revolution)
-            area *= 2.0
+        if self.hole is not None:  # the hole's surface is the whole crack surface (a body of revolution)
+            area += assemble_scalar(self.hole)
         out = dict(crack_area_mm2=area, crack_through_mm=0.0, crack_failed_depth_mm=0.0, crack_damaged_depth_mm=0.0,
                    crack_damaged_radius_mm=0.0)
         tol = 0.1 * self.p.scene.mesh.h_path

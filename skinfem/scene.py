@@ -410,13 +410,11 @@ class Scene(_Strict):
         if self.cohesive.depth_mm > depth + 1e-12:
             raise ValueError(f"cohesive.depth_mm = {self.cohesive.depth_mm} must be <= skin depth {depth:.4g} mm")
         if self.cohesive.enabled:
+            axi = skin.model == "axisymmetric"
+            unused = ["normal_strength_MPa", "normal_toughness_J_per_m2"] if axi else ["shear_toughness_J_per_m2"]
+            why = "its consumed core uses the shear toughness only" if axi else "a symmetry-plane crack is pure mode I"
             for name, own in self.cohesive.layers.items():
-                axi = skin.model == "axisymmetric"
-                unused = (["normal_strength_MPa", "normal_toughness_J_per_m2"] if axi
-                          else ["shear_toughness_J_per_m2"])
                 given = [k for k in unused if getattr(own, k) is not None]
-                why = ("its consumed core uses the shear toughness only" if axi
-                       else "a symmetry-plane crack is pure mode I")
                 if given:
                     raise ValueError(f"cohesive.layers.{name}.{given[0]} does not act in skin.model = "
                                      f"{skin.model!r} ({why})")
