@@ -7,6 +7,10 @@ force (N per mm of blade), travel at epidermis puncture, and their errors agains
 
     env/run python3 benchmarks/puncture.py [mesh|stiffness|viscosity|all]
 
+``axisymmetric`` (not in ``all``): the axisymmetric consumed core (demos/puncture_axisymmetric.toml, whole needle) at
+h = 10, 8 and 6 um to 120 um of travel, past the hole through the epidermis, for both core criteria (Griffith and the
+default, and local); errors against the finest mesh of each.
+
 ``strip`` (not in ``all``): the 3D quarter model (demos/puncture_quarter.toml, h = 12 um, quasi-static to 93.6 um of
 travel, just before the snap) for cohesive radii 25 um (the paper's), 100 um and the whole plane, and the 100 um strip
 with a 6 um tip zone (the mesh check); forces for the whole needle.
@@ -60,6 +64,24 @@ def one3d(label: str, extra: list[str]) -> dict:
     return row
 
 
+def one_axi(label: str, extra: list[str]) -> dict:
+    scene = load_scene(SCENE.parent / "puncture_axisymmetric.toml", COMMON + ["motion.final_depth_mm=0.12", *extra])
+    r, status = run_or_stop(scene, log=lambda m: None)
+    ev = {e.name: e for e in r.events}
+    peak, punct, drop = ev.get("insertion_force"), ev.get("epidermis_puncture"), ev.get("first_force_drop")
+    nan = float("nan")
+    row = dict(run=label, criterion=scene.cohesive.core_criterion, h_um=scene.mesh.h_path * 1e3, dofs=r.dofs,
+               wall_s=r.wall, steps=r.steps, newton=r.newton, krylov=r.krylov, cutbacks=r.cutbacks,
+               insertion_force_mN=1e3 * peak.reaction_force_N if peak else nan,
+               insertion_travel_um=1e3 * peak.needle_travel_mm if peak else nan,
+               first_drop_travel_um=1e3 * drop.needle_travel_mm if drop else nan,
+               puncture_travel_um=1e3 * punct.needle_travel_mm if punct else nan,
+               force_120um_mN=1e3 * (force_at_depth(r.rows, 0.12) or nan),
+               eroded_energy_uJ=1e3 * r.rows[-1]["eroded_energy_mJ"] if r.rows else nan, status=status)
+    print(row, flush=True)
+    return row
+
+
 def table(rows: list[dict], ref: dict, key: str = "peak_force_N_per_mm", second: str | None = "puncture_depth_um"
           ) -> str:
     compared = [k for k in (key, second) if k]
@@ -93,6 +115,15 @@ def main() -> None:
                 for eta in (0.0, 1e-4, 1e-3, 1e-2)]
         text += ["", "Viscous regularisation eta of the softening (h = 8 um; reference: none)", "",
                  table(rows, rows[0])]
+    if what == "axisymmetric":
+        text = [f"Axisymmetric puncture benchmark, {date.today()}, {platform.node()} ({platform.machine()}, 1 rank), "
+                "consumed core, P2, hybrid + dynamic relaxation, 0.36 mm/s, to 120 um of travel; forces for the "
+                "whole needle"]
+        for criterion in ("griffith", "local"):
+            rows = [one_axi(f"h {h * 1e3:g} um", [f"mesh.size_path_mm={h}", f'cohesive.core_criterion="{criterion}"'])
+                    for h in (0.01, 0.008, 0.006)]
+            text += ["", f"Core criterion {criterion!r} (reference: the finest mesh)", "",
+                     table(rows, rows[-1], "insertion_force_mN", "puncture_travel_um")]
     if what == "strip":
         rows = [one3d(f"radius {rc * 1e3:g} um", [f"cohesive.radius_mm={rc}"]) for rc in (0.025, 0.1, 0.3)]
         rows.append(one3d("radius 100 um, tip zone 6 um", ["cohesive.radius_mm=0.1", "mesh.size_tip_mm=0.006"]))

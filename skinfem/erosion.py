@@ -22,6 +22,20 @@ W_c in an accepted state are eroded at the start of the next step, so a reported
 the cells it shows; their strain energy at that moment is counted as eroded (dissipated). The elastic energy the
 rest releases as they go is not: a quasi-static step loses it (it shows in the energy residual, as the kinetic
 energy of a real snap would be damped).
+
+That is the ``local`` criterion: a cell goes when it holds its own share of the crack's cost. The ``griffith``
+criterion asks the body instead (Griffith's energy balance, the one Shergold & Fleck's penetration model rests on):
+the whole front is eroded on trial at the needle's position and the body re-balanced; the trial is kept if the
+potential energy it released (strain and contact energy, before minus after) pays for the wall it creates,
+
+    Pi_before - Pi_after >= Gc dA = sum over the front of W_c V     (mJ),
+
+and undone otherwise. Removing a cell at fixed boundary displacements releases at least its own energy, so the
+Griffith front goes no later than the local one. Under a steadily cutting needle the balance reads F dz = Gc 2 pi
+Rc dz: the core is cut once the needle pushes with about 2 pi Rc Gc (5.3 mN with the paper's Gc and Rc) whatever
+the layer's stiffness, where the local criterion asks a soft layer for strains it cannot reach (W_c = 119 x the
+paper's dermis mu). The released energy is what the erosion dissipates (``eroded_energy``): Gc dA into the new
+wall, the excess into the snap a quasi-static step damps.
 """
 
 from __future__ import annotations
@@ -33,6 +47,11 @@ import ufl
 from mpi4py import MPI
 from petsc4py import PETSc
 
+#: A Griffith trial whose quadratic estimate of the release (the front's energy plus half the Newton decrement,
+#: when that is >= 0) is below this fraction of its cost is undone without solving. Measured on 89 unscreened trials
+#: (paper's scene, h = 10 um, to 200 um): the estimate was 0.83-7.8 x the release; the rule would skip 22 of them,
+#: none that paid for itself.
+SCREEN = 0.5
 #: The eroded cells' spring, a fraction of the stiffest layer's shear modulus (regularisation only).
 SPRING = 1e-6
 
@@ -44,8 +63,12 @@ class CoreErosion:
     surface, as the core is consumed under the needle, never as a void inside)."""
 
     def __init__(self, msh: dolfinx.mesh.Mesh, cell_tags, top_facets: np.ndarray,
-                 density: list[tuple[int, object, float]], u, weight, mu: float, degree: int):
+                 density: list[tuple[int, object, float]], u, weight, mu: float, degree: int,
+                 criterion: str = "local"):
+        if criterion not in ("local", "griffith"):
+            raise ValueError(f"criterion = {criterion!r}: 'local' or 'griffith'")
         self.msh = msh
+        self.criterion = criterion
         tdim = msh.topology.dim
         DG0 = dolfinx.fem.functionspace(msh, ("DG", 0))
         self.alive = dolfinx.fem.Function(DG0, name="alive")
@@ -67,6 +90,8 @@ class CoreErosion:
         self._vec = dolfinx.fem.petsc.create_vector(self._energy)
         self.volume = self._assemble(self._volume)
         self.pending = np.zeros(0, dtype=np.int32)  # this rank's cells to erode at the next apply()
+        self._trial = np.zeros(0, dtype=np.int32)  # this rank's cells eroded on trial (griffith)
+        self.trial_cost = 0.0  # Gc dA of the trial (mJ, all ranks)
         self._pending_energy = 0.0  # their strain energy (mJ)
         self.eroded_energy = 0.0  # mJ, of the modelled body
         # cell geometry for the depths: reference vertex coordinates of each local cell
@@ -113,24 +138,55 @@ class CoreErosion:
         return self.alive.x.array[self._dof] > 0.5
 
     # -- history --------------------------------------------------------------------------------------------------
-    def update(self, u: dolfinx.fem.Function) -> None:
-        """An accepted state: mark its core cells past W_c for erosion at the next step; re-anchor the springs."""
-        self.u_ref.x.array[:] = u.x.array
-        density = self._assemble(self._energy) / np.maximum(self.volume, 1e-300)
+    def _front(self) -> np.ndarray:
+        """Whether each core cell is living and on the front (a facet on the top surface or on an eroded cell)."""
         alive = self.cell_alive()
-        bounding = self._top.copy()  # the top surface and every facet of an eroded cell
+        bounding = self._top.copy()
         bounding[self._c2f[~alive]] = True
-        front = bounding[self._c2f[self.core]].any(axis=1)
-        hit = self.core[alive[self.core] & front & (density[self.core] >= self.critical[self.core])]
+        return alive[self.core] & bounding[self._c2f[self.core]].any(axis=1)
+
+    def update(self, u: dolfinx.fem.Function) -> None:
+        """An accepted state: re-anchor the springs; with the local criterion, mark its front cells past W_c for
+        erosion at the next step."""
+        self.u_ref.x.array[:] = u.x.array
+        if self.criterion != "local":
+            return
+        density = self._assemble(self._energy) / np.maximum(self.volume, 1e-300)
+        hit = self.core[self._front() & (density[self.core] >= self.critical[self.core])]
         self.pending = hit
         self._pending_energy = float((density[hit] * self.volume[hit]).sum())
+
+    def trial(self, u: dolfinx.fem.Function) -> int:
+        """Griffith: erode the whole front of the balanced state u on trial; the number of cells (all ranks).
+        :meth:`keep` or :meth:`undo` ends the trial."""
+        self.u_ref.x.array[:] = u.x.array
+        self._trial = self.core[self._front()]
+        comm = self.msh.comm
+        self.trial_cost = comm.allreduce(float((self.critical[self._trial] * self.volume[self._trial]).sum()),
+                                         op=MPI.SUM)
+        n = comm.allreduce(int(self._trial.size), op=MPI.SUM)
+        self._set_alive(self._trial, 0.0)
+        return n
+
+    def keep(self, released: float) -> None:
+        """The trial paid for itself: its cells stay eroded, ``released`` (mJ) counted as dissipated."""
+        self.eroded_energy += released
+        self._trial = np.zeros(0, dtype=np.int32)
+
+    def undo(self) -> None:
+        """The trial did not pay for itself: its cells live again."""
+        self._set_alive(self._trial, 1.0)
+        self._trial = np.zeros(0, dtype=np.int32)
+
+    def _set_alive(self, cells: np.ndarray, value: float) -> None:
+        self.alive.x.array[self._dof[cells]] = value
+        self.alive.x.scatter_forward()
 
     def apply(self) -> int:
         """Erode the marked cells (the start of a step); the number eroded over all ranks."""
         n = self.msh.comm.allreduce(int(self.pending.size), op=MPI.SUM)
         if n:
-            self.alive.x.array[self._dof[self.pending]] = 0.0
-            self.alive.x.scatter_forward()
+            self._set_alive(self.pending, 0.0)
             self.eroded_energy += self.msh.comm.allreduce(self._pending_energy, op=MPI.SUM)
         self.pending = np.zeros(0, dtype=np.int32)
         self._pending_energy = 0.0

@@ -200,9 +200,10 @@ class QuasiStaticWithSnaps(Stepper):
     quasi-static Newton could not take and ``relaxed_kinetic`` sums the kinetic energy removed on the returns."""
 
     def __init__(self, static: QuasiStatic, dynamic: GeneralizedAlpha, relaxation: Relaxation | None = None,
-                 settle=None):
+                 settle=None, keep=None, force=None):
         self.qs, self.ga, self.relax = static, dynamic, relaxation
-        self.settle = settle
+        self.settle, self.keep, self.force = settle, keep, force
+        self.loaded_force = None  # the needle force (N) at the step's end before settling (the work's end point)
         self.u = static.u
         self.u_report = dolfinx.fem.Function(self.u.function_space, name="displacement_balanced")
         self.kind = "static"  # the last accepted step: static, relaxed (a snap solved by relaxation) or dynamic
@@ -246,16 +247,20 @@ class QuasiStaticWithSnaps(Stepper):
 
     def solve(self, t, dt):
         stats = self._solve(t, dt)
+        self.loaded_force = None
         if self.settle is not None and self._attempt != "dynamic":
+            # the needle does the step's work on the body it started with: the settling after it is at rest
+            self.loaded_force = self.force() if self.force is not None else None
             self._settle(stats)
         return stats
 
     def _settle(self, stats: SolveStats) -> None:
         """Re-balance at the step's load as long as ``settle(u)`` changes the body (cells eroded): a hole that runs
         at a fixed needle position is crossed within the step, each pass solved statically or, failing that, by
-        the relaxation from the last balanced state."""
+        the relaxation from the last balanced state. A pass that ``keep(u)`` rejects once balanced (a trial
+        erosion that did not pay for itself) is undone and ends the settling."""
         for _ in range(MAX_SETTLE):
-            if not self.settle(self.u):
+            if not self.settle(self.u, self.qs.solver):
                 return
             balanced = self.u.x.array.copy()
             try:
@@ -266,7 +271,11 @@ class QuasiStaticWithSnaps(Stepper):
                 self.u.x.array[:] = balanced
                 more = self._relax()
             stats.newton += more.newton
+            stats.settle_newton += more.newton
             stats.krylov += more.krylov
+            if self.keep is not None and not self.keep(self.u):
+                self.u.x.array[:] = balanced
+                return
 
     def _relax(self) -> SolveStats:
         """A snap solved by the relaxation from the current state: counted, and the step marked relaxed."""

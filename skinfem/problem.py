@@ -16,7 +16,7 @@ from mpi4py import MPI
 from . import ogden
 from .cohesive import SymmetryCrack
 from .contact import PenaltyContact
-from .erosion import CoreErosion
+from .erosion import SCREEN, CoreErosion
 from .kinematics import Kinematics
 from .mesh import FACETS, Model, layer_tag
 from .needle import NUMPY, make_needle, signed_distance
@@ -45,6 +45,7 @@ class Problem:
         self.layers = scene.skin.layers
         self.cracks = self._cracks()
         self.erosion = self._erosion()
+        self._potential = None  # the potential's form, compiled for the Griffith erosion criterion
         self.visco = Viscoelasticity(self.layers, msh, self.q_dev)
         self._t_state = self._t_eval = 0.0  # time (s) of the last accepted state, and of the next evaluation
         # Contact acts on the top surface and on the crack faces as they open; on the crack faces with the
@@ -80,7 +81,8 @@ class Problem:
             density.append((layer_tag(i, True), W_iso + U, self.scene.erosion_energy_density(layer.name)))
         top = self.model.facet_tags.find(FACETS["top"])
         return CoreErosion(self.model.mesh, self.model.cell_tags, top, density, self.u, self.w,
-                           max(layer.shear_modulus for layer in self.layers), self.q_dev)
+                           max(layer.shear_modulus for layer in self.layers), self.q_dev,
+                           criterion=self.scene.cohesive.core_criterion)
 
     @property
     def fracture(self) -> bool:
@@ -143,11 +145,41 @@ class Problem:
             self.visco.update(self.kin.F(w))
         self._t_state = self._t_eval
 
-    def erode(self, w: dolfinx.fem.Function) -> bool:
-        """Erode now the core cells the balanced state w has taken past their critical energy density (see
-        :mod:`skinfem.erosion`); whether any went (the state must then be balanced again)."""
-        self.erosion.update(w)
-        return self.erosion.apply() > 0
+    def erode(self, w: dolfinx.fem.Function, solver=None) -> bool:
+        """Erode now the core's cells that the balanced state w lets go (see :mod:`skinfem.erosion`): those past
+        their critical energy density (local criterion), or the whole front on trial (griffith: :meth:`keep_erosion`
+        decides once the body is balanced again; with the balancing ``solver``, a trial whose quadratic estimate
+        of the release falls short of SCREEN x its cost is undone at once); whether any went (the state must then be
+        balanced again)."""
+        if self.erosion.criterion == "local":
+            self.erosion.update(w)
+            return self.erosion.apply() > 0
+        if self._potential is None:
+            self._potential = dolfinx.fem.form(self.energy(w))
+        self._potential_before = assemble_scalar(self._potential)
+        if self.erosion.trial(w) == 0:
+            return False
+        if solver is not None:
+            # the quadratic model's release: the trial cells' energy plus what one Newton step would release
+            # (a negative decrement, an indefinite tangent near an instability, is no estimate: the trial is solved)
+            decrement = solver.newton_decrement()
+            estimate = self._potential_before - assemble_scalar(self._potential) + decrement
+            if decrement >= 0.0 and estimate < SCREEN * self.erosion.trial_cost:
+                self.erosion.undo()
+                return False
+        return True
+
+    def keep_erosion(self, w: dolfinx.fem.Function) -> bool:
+        """After a trial erosion, with w balanced again: whether the potential energy it released pays for the
+        crack area it creates (Griffith); a trial that does not is undone (the caller restores w)."""
+        if self.erosion.criterion == "local":
+            return True
+        released = self._potential_before - assemble_scalar(self._potential)
+        if released >= self.erosion.trial_cost:
+            self.erosion.keep(released)
+            return True
+        self.erosion.undo()
+        return False
 
     def mass(self, a, v):
         """Consistent mass form: integral of rho a.v (t/mm^3 x mm/s^2 x mm = N mm... per unit v)."""

@@ -27,7 +27,7 @@ PERIODS_LIMIT = 10.0
 
 @dataclass(frozen=True)
 class Regime:
-    analysis: str  # the analysis used: "quasi-static" or "dynamic"
+    analysis: str  # the analysis used: "quasi-static", "dynamic" or "hybrid"
     requested: str  # solver.analysis of the scene ("auto", or the override)
     reason: str
     speed_mm_per_s: float
@@ -57,6 +57,9 @@ def estimate(scene) -> Regime:
     mach = v / c_s
     if m.drive == "impact":
         choice, reason = "dynamic", "an impact: the needle moves under its own inertia"
+    elif scene.cohesive.enabled and scene.skin.model == "axisymmetric" and scene.cohesive.core_criterion == "griffith":
+        choice, reason = "hybrid", ("a consumed core eroded by Griffith's criterion: its trial erosions are static "
+                                    "energy balances, quasi-static steps with the snaps crossed")
     elif scene.cohesive.enabled:
         choice, reason = "dynamic", ("cracks: crack growth can be unstable (the puncture is a snap-through), "
                                      "which quasi-static stepping cannot pass")

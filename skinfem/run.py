@@ -191,7 +191,11 @@ def _steppers(scene, problem, analysis: str, say=None):
                                **{k: v for k, v in kw.items() if k != "history"})
         elif sv.snap == "dynamic-relaxation":
             relax = DynamicRelaxation(log=say)
-        stepper = QuasiStaticWithSnaps(static, skin, relax, settle=problem.erode if problem.erosion else None)
+        eroding = problem.erosion is not None
+        force = dolfinx.fem.form(problem.force_form(problem.u)) if eroding else None
+        stepper = QuasiStaticWithSnaps(static, skin, relax, settle=problem.erode if eroding else None,
+                                       keep=problem.keep_erosion if eroding else None,
+                                       force=(lambda: problem.model.replicas * assemble_scalar(force)) if eroding else None)
         return stepper, skin, stepper.u_report
     if not impact:
         return skin, skin, skin.u_alpha_out
@@ -258,7 +262,8 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
         row["tip_layer"] = "above" if depth <= 0 else names[min(int(np.searchsorted(bottoms, depth)), len(names) - 1)]
         row.update({f"max_von_mises_MPa_{n}": v for n, v in zip(names, vmax)})
         row.update(min_det_F=jmin, **monitor.crack(w))
-        ext["W"] += 0.5 * (ext["force"] + row["reaction_force_N"]) * (travel - ext["travel"])
+        loaded = hybrid.loaded_force if hybrid and hybrid.loaded_force is not None else row["reaction_force_N"]
+        ext["W"] += 0.5 * (ext["force"] + loaded) * (travel - ext["travel"])
         ext["travel"], ext["force"] = travel, row["reaction_force_N"]
         energies = {key: k * val for key, val in monitor.energies().items()}
         dynamic = analysis != "quasi-static"  # a hybrid run's skin stepper is at rest after a quasi-static step

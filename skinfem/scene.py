@@ -162,8 +162,10 @@ class Cohesive(_Strict):
 
     ``enabled``: the crack faces are the model's symmetry plane(s) inside the cylinder (plane strain: the line
     x = 0; half: y = 0; quarter: x = 0, or x = 0 and y = 0 with ``planes = 2``, a cross-shaped crack); the
-    axisymmetric model has no crack plane: there the cylinder's core is consumed where its strain energy density
-    reaches 2 Gc / radius_mm, Gc the shear toughness (see :mod:`skinfem.erosion`). Initial stiffness
+    axisymmetric model has no crack plane: there the cylinder's core is consumed from the surface down, Gc the shear
+    toughness (see :mod:`skinfem.erosion`), by ``core_criterion``: "griffith", the front goes when the energy its
+    erosion releases pays Gc for the wall it opens (needs the hybrid analysis), or "local", a cell goes when its own
+    strain energy density reaches 2 Gc / radius_mm. Initial stiffness
     K = stiffness_factor x E_top / h_path unless ``stiffness_N_per_mm3`` is given (a numerical parameter of the
     intrinsic law: large enough that the intact interface adds no visible compliance). ``viscosity_s`` > 0: viscous
     regularisation of the softening (Abaqus' viscosity coefficient, s), off by default. ``layers``: per-layer
@@ -185,6 +187,7 @@ class Cohesive(_Strict):
     stiffness_N_per_mm3: float | None = Field(default=None, gt=0.0)
     viscosity_s: float = Field(default=0.0, ge=0.0, le=1e3)  # viscous regularisation of the softening; 0 = off
     layers: dict[str, LayerFracture] = Field(default_factory=dict)
+    core_criterion: Literal["local", "griffith"] = "local"
 
 
 class Needle(_Strict):
@@ -418,6 +421,18 @@ class Scene(_Strict):
                 if given:
                     raise ValueError(f"cohesive.layers.{name}.{given[0]} does not act in skin.model = "
                                      f"{skin.model!r} ({why})")
+            if self.cohesive.core_criterion == "griffith":
+                if not axi:
+                    raise ValueError(f"cohesive.core_criterion = 'griffith' acts on the axisymmetric model's consumed "
+                                     f"core only, not in skin.model = {skin.model!r}")
+                if self.solver.analysis not in ("auto", "hybrid"):
+                    raise ValueError(f"cohesive.core_criterion = 'griffith' needs solver.analysis = 'hybrid' or "
+                                     f"'auto' (its trial erosions are static energy balances), not "
+                                     f"{self.solver.analysis!r}")
+                if self.solver.snap == "inertia":
+                    raise ValueError("cohesive.core_criterion = 'griffith' needs solver.snap = 'dynamic-relaxation' "
+                                     "or 'relaxation', not 'inertia' (a trial erosion Newton cannot balance is a "
+                                     "static snap, crossed by relaxation)")
             if self.cohesive.planes == 2 and skin.model != "quarter":
                 raise ValueError(f"cohesive.planes = 2 (cross-shaped crack) needs skin.model = 'quarter', "
                                  f"not {skin.model!r}")

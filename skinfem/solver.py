@@ -86,6 +86,7 @@ class SolveStats:
     krylov: int
     residual: float
     reason: str
+    settle_newton: int = 0  # of ``newton``, those spent re-balancing at the step's load (erosion): not its hardness
 
 
 class NonlinearSolver:
@@ -146,6 +147,20 @@ class NonlinearSolver:
         """The Jacobian at the current ``u`` (identity rows on the Dirichlet dofs), in the solver's own matrix."""
         self._jacobian(self.snes, self.u.x.petsc_vec, self.A, self.A)
         return self.A
+
+    def newton_decrement(self) -> float:
+        """Half the Newton decrement at the current ``u``, 1/2 F^T J^-1 F: the energy one Newton step would release
+        by the quadratic model of a potential whose gradient is F (mJ for a potential in mJ)."""
+        self.u.x.petsc_vec.copy(self.x)
+        self.assemble_residual(self.x, self.b)
+        self.assemble_jacobian()
+        du = self.b.duplicate()
+        ksp = self.snes.getKSP()
+        ksp.setOperators(self.A)
+        ksp.solve(self.b, du)
+        decrement = 0.5 * self.b.dot(du)
+        du.destroy()
+        return float(decrement)
 
     def solve(self, fallback: np.ndarray | None = None) -> SolveStats:
         """Solve from the current value of ``u`` (the initial guess); ``u`` holds the solution on return. If the

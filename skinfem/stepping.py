@@ -1,7 +1,8 @@
 """Adaptive time stepping shared by the quasi-static and dynamic steppers.
 
 A step that fails (SNES diverges, or a non-finite state) is restored and retried with half the time step, and the
-run goes on with the step that worked; after an easy step (few Newton iterations) the step grows by 1.5x. Output
+run goes on with the step that worked; after an easy step (few Newton iterations, not counting those that re-balance
+the body at the step's load after an erosion) the step grows by 1.5x. Output
 times are hit exactly. Below ``dt_min`` the run stops with :class:`SteppingError`; everything accepted before stays
 written. ``on_step(info)`` may return a reason (str) to end the run early (e.g. the needle left the skin).
 """
@@ -90,7 +91,7 @@ class Stepper:
             if on_step is not None and (reason := on_step(info)):
                 self.stop_reason = reason
                 break
-            if stats.newton <= control.easy_iterations and cutbacks == 0:
+            if stats.newton - stats.settle_newton <= control.easy_iterations and cutbacks == 0:
                 dt = min(step * control.grow, control.dt_max)
             else:  # a hard or cut-back step: go on with the step that worked
                 dt = min(step, control.dt_max)

@@ -4,7 +4,10 @@
 Physics checked: until the first cell erodes the model is the intact skin (the same force history as without
 fracture, within the Newton tolerance: the living-cell and hole-surface terms add nothing); erosion starts at the
 surface under the tip and the hole grows down the axis from there, within the core; the needle force falls as the
-core under the tip is consumed; the eroded energy only grows, and no energy is created (work >= stored + eroded)."""
+core under the tip is consumed; the eroded energy only grows, and no energy is created (work >= stored + eroded).
+Griffith's criterion (the front eroded on trial, kept when the potential it releases pays for the crack area): it
+erodes no later than the local one (removing cells at fixed needle releases at least their own energy), and as it
+counts the whole released energy as dissipated, the energy balance of its quasi-static run closes."""
 
 from __future__ import annotations
 
@@ -21,8 +24,9 @@ COARSE = ['solver.analysis="hybrid"', 'solver.snap="dynamic-relaxation"', "solve
 
 
 @functools.cache
-def _run(erosion: bool, depth: float):
-    scene = load_scene(SCENE, COARSE + [f"cohesive.enabled={str(erosion).lower()}", f"motion.final_depth_mm={depth}"])
+def _run(erosion: bool, depth: float, criterion: str = "local"):
+    scene = load_scene(SCENE, COARSE + [f"cohesive.enabled={str(erosion).lower()}", f"motion.final_depth_mm={depth}",
+                                        f'cohesive.core_criterion="{criterion}"'])
     return scene, run(scene, None, log=lambda m: None)
 
 
@@ -62,3 +66,16 @@ def test_eroded_energy_and_balance():
     for r in rows:  # the rest's released energy is lost in the quasi-static steps, never created
         stored = r["elastic_energy_mJ"] + r["contact_energy_mJ"] + r["eroded_energy_mJ"]
         assert r["external_work_mJ"] >= stored - 1e-3 * abs(r["external_work_mJ"])
+
+
+def test_griffith_erodes_no_later_and_its_energy_balance_closes():
+    scene, local = _run(True, 0.095)
+    _, griffith = _run(True, 0.06, "griffith")
+    first = lambda rows: next(r["needle_travel_mm"] for r in rows if r["eroded_energy_mJ"] > 0.0)  # noqa: E731
+    assert first(griffith.rows) <= first(local.rows)
+    rows = griffith.rows
+    assert rows[-1]["crack_through_mm"] > 0.0 and rows[-1]["crack_damaged_radius_mm"] <= scene.cohesive.radius_mm
+    assert rows[-1]["eroded_energy_mJ"] > 0.0
+    for r in rows:  # work = stored + contact + released (quasi-static steps: the trapezoidal rule's error only)
+        stored = r["elastic_energy_mJ"] + r["contact_energy_mJ"] + r["eroded_energy_mJ"]
+        assert abs(r["external_work_mJ"] - stored) <= 0.01 * rows[-1]["external_work_mJ"]

@@ -72,6 +72,13 @@ BAD = [
     ({"skin": {"model": "plane-strain"}, "cohesive": {"enabled": True, "layers": {"dermis": {
         "shear_toughness_J_per_m2": 1.0}}}}, "scene", "shear_toughness_J_per_m2", "pure mode I"),
     ({"skin": {"model": "half"}, "cohesive": {"enabled": True, "planes": 2}}, "scene", "planes = 2", "quarter"),
+    ({"skin": {"model": "plane-strain"}, "cohesive": {"enabled": True, "core_criterion": "griffith"}}, "scene",
+     "core_criterion = 'griffith'", "axisymmetric"),
+    ({"cohesive": {"enabled": True, "core_criterion": "griffith"}, "solver": {"analysis": "dynamic"}}, "scene",
+     "core_criterion = 'griffith'", "'hybrid'"),
+    ({"cohesive": {"enabled": True, "core_criterion": "griffith"}}, "scene", "core_criterion = 'griffith'",
+     "'dynamic-relaxation'"),
+    ({"cohesive": {"core_criterion": "energy"}}, "cohesive.core_criterion", "energy", "'local' or 'griffith'"),
     ({"cohesive": {"planes": 3}}, "cohesive.planes", "3", "1 or 2"),
     ({"skin": {"model": "half"}, "cohesive": {"enabled": True, "stiffness_N_per_mm3": 2.9}}, "scene", "0.2529",
      "raise K"),
