@@ -264,7 +264,7 @@ class Problem:
 
     def max_penetration(self, u) -> float:
         """Largest penetration (mm) of the top-surface nodes into the needle (0 if none); with a consumed core, of
-        every node of a living cell."""
+        every node of a living cell. ``deepest_inside`` is then that node's reference position (mm)."""
         if not hasattr(self, "_top_dofs"):
             fdim = self.model.mesh.topology.dim - 1
             self._top_dofs = dolfinx.fem.locate_dofs_topological(
@@ -278,8 +278,10 @@ class Problem:
                 self._node_X = self.V.tabulate_dof_coordinates()[:, : self.gdim]
             X = self._node_X[nodes]
         g = self.nodal_gaps(X, nodes, u)
-        local = float(-np.min(g)) if g.size else 0.0
-        return max(0.0, self.model.mesh.comm.allreduce(local, op=MPI.MAX))
+        i = int(np.argmin(g)) if g.size else -1
+        found = self.model.mesh.comm.allgather((float(-g[i]), X[i]) if g.size else (-np.inf, None))
+        pen, self.deepest_inside = max(found, key=lambda f: f[0])  # and that node's reference position (mm)
+        return max(0.0, pen)
 
     def pressed(self, crack: SymmetryCrack, u, tol: float) -> np.ndarray:
         """Mask of the crack nodes within ``tol`` (mm) of the needle surface (or inside it)."""

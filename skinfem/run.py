@@ -289,7 +289,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
             f"F = {row['reaction_force_N'] * 1e3:9.4f} mN{crack}  Newton {info.newton}  cutbacks {info.cutbacks}"
             f"{'  ' + hybrid.kind if hybrid and hybrid.kind != 'static' else ''}")
         ext["W_max"] = max(ext.get("W_max", 0.0), abs(ext["W"]))
-        check_state(row, scene, bool(problem.visco), info, ext["W_max"])
+        check_state(row, scene, bool(problem.visco), info, ext["W_max"], getattr(problem, "deepest_inside", None))
         if impact is not None:
             if travel >= motion.final_depth_mm:
                 return f"the needle reached motion.final_depth_mm = {motion.final_depth_mm} mm"
@@ -344,14 +344,15 @@ PIERCED = 0.25
 CREATED = 0.5
 
 
-def check_state(row: dict, scene, viscous: bool, info, W: float) -> None:
+def check_state(row: dict, scene, viscous: bool, info, W: float, where=None) -> None:
     """Stop a run whose state is no longer a solution of the model, though Newton converged: the needle pierced
-    the penalty surface, or the energy balance shows energy created beyond half the largest work W (mJ) so far
-    (raises SteppingError, naming which)."""
+    the penalty surface (``where``: the deepest node's reference position, mm), or the energy balance shows energy
+    created beyond half the largest work W (mJ) so far (raises SteppingError, naming which)."""
     R = scene.needle.tip_radius_mm
     msg = ""
     if row["max_penetration_mm"] > PIERCED * R:
-        msg = (f"the needle pierced the contact surface: penetration {row['max_penetration_mm'] * 1e3:.3g} um > "
+        at = "" if where is None else " at the node " + f"({', '.join(f'{1e3 * c:.4g}' for c in where)}) um of the reference"
+        msg = (f"the needle pierced the contact surface{at}: penetration {row['max_penetration_mm'] * 1e3:.3g} um > "
                f"{PIERCED:g} x tip radius (penalty {scene.penalty():.3g} N/mm^3 too soft for the surface's "
                f"deformation here; raise contact.penalty_factor or refine)")
     if not viscous and W > 0 and row["energy_residual_mJ"] < -CREATED * W:
