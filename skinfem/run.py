@@ -193,9 +193,9 @@ def _steppers(scene, problem, analysis: str, say=None):
             relax = DynamicRelaxation(log=say)
         eroding = problem.erosion is not None
         force = dolfinx.fem.form(problem.force_form(problem.u)) if eroding else None
+        loaded = (lambda: problem.model.replicas * assemble_scalar(force)) if eroding else None
         stepper = QuasiStaticWithSnaps(static, skin, relax, settle=problem.erode if eroding else None,
-                                       keep=problem.keep_erosion if eroding else None,
-                                       force=(lambda: problem.model.replicas * assemble_scalar(force)) if eroding else None)
+                                       keep=problem.keep_erosion if eroding else None, force=loaded)
         return stepper, skin, stepper.u_report
     if not impact:
         return skin, skin, skin.u_alpha_out
@@ -351,7 +351,7 @@ def check_state(row: dict, scene, viscous: bool, info, W: float, where=None) -> 
     R = scene.needle.tip_radius_mm
     msg = ""
     if row["max_penetration_mm"] > PIERCED * R:
-        at = "" if where is None else " at the node " + f"({', '.join(f'{1e3 * c:.4g}' for c in where)}) um of the reference"
+        at = "" if where is None else f" at the node ({', '.join(f'{1e3 * c:.4g}' for c in where)}) um of the reference"
         msg = (f"the needle pierced the contact surface{at}: penetration {row['max_penetration_mm'] * 1e3:.3g} um > "
                f"{PIERCED:g} x tip radius (penalty {scene.penalty():.3g} N/mm^3 too soft for the surface's "
                f"deformation here; raise contact.penalty_factor or refine)")
