@@ -32,11 +32,11 @@ potential energy it released (strain and contact energy, before minus after) pay
 
 and undone otherwise. Removing a cell at fixed boundary displacements releases at least its own energy, so a front
 whose every cell the local criterion would erode goes by Griffith's too. The trial is the whole front, across the
-core: a tip much narrower than the core may not pay for it (the 5 um tip did not, README). Under a steadily cutting needle the balance reads F dz = Gc 2 pi
-Rc dz: the core is cut once the needle pushes with about 2 pi Rc Gc (5.3 mN with the paper's Gc and Rc) whatever
-the layer's stiffness, where the local criterion asks a soft layer for strains it cannot reach (W_c = 119 x the
-paper's dermis mu). The released energy is what the erosion dissipates (``eroded_energy``): Gc dA into the new
-wall, the excess into the snap a quasi-static step damps.
+core: a tip much narrower than the core may not pay for it (the 5 um tip did not, README). Under a steadily cutting
+needle the balance reads F dz = Gc 2 pi Rc dz: the core is cut once the needle pushes with about 2 pi Rc Gc (5.3 mN
+with the paper's Gc and Rc) whatever the layer's stiffness, where the local criterion asks a soft layer for strains
+it cannot reach (W_c = 119 x the paper's dermis mu). The released energy is what the erosion dissipates
+(``eroded_energy``): Gc dA into the new wall, the excess into the snap a quasi-static step damps.
 """
 
 from __future__ import annotations
