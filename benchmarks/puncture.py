@@ -8,8 +8,8 @@ force (N per mm of blade), travel at epidermis puncture, and their errors agains
     env/run python3 benchmarks/puncture.py [mesh|stiffness|viscosity|all]
 
 ``axisymmetric`` (not in ``all``): the axisymmetric consumed core (demos/puncture_axisymmetric.toml, whole needle) at
-h = 10, 8 and 6 um to 120 um of travel, past the hole through the epidermis, for both core criteria (Griffith and the
-default, and local); errors against the finest mesh of each.
+h = 10, 8 and 6 um to 120 um of travel, past the hole through the epidermis, for both core criteria (local, the default,
+and Griffith); errors against the finest mesh of each.
 
 ``strip`` (not in ``all``): the 3D quarter model (demos/puncture_quarter.toml, h = 12 um, quasi-static to 93.6 um of
 travel, just before the snap) for cohesive radii 25 um (the paper's), 100 um and the whole plane, and the 100 um strip

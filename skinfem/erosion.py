@@ -91,9 +91,9 @@ class CoreErosion:
         self._vec = dolfinx.fem.petsc.create_vector(self._energy)
         self.volume = self._assemble(self._volume)
         self.pending = np.zeros(0, dtype=np.int32)  # this rank's cells to erode at the next apply()
+        self._pending_energy = 0.0  # their strain energy (mJ)
         self._trial = np.zeros(0, dtype=np.int32)  # this rank's cells eroded on trial (griffith)
         self.trial_cost = 0.0  # Gc dA of the trial (mJ, all ranks)
-        self._pending_energy = 0.0  # their strain energy (mJ)
         self.eroded_energy = 0.0  # mJ, of the modelled body
         # cell geometry for the depths: reference vertex coordinates of each local cell
         x = msh.geometry.x[msh.geometry.dofmap[:n_local]]

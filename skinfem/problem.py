@@ -46,6 +46,7 @@ class Problem:
         self.cracks = self._cracks()
         self.erosion = self._erosion()
         self._potential = None  # the potential's form, compiled for the Griffith erosion criterion
+        self.deepest_inside = None  # reference position (mm) of the node max_penetration found deepest
         self.visco = Viscoelasticity(self.layers, msh, self.q_dev)
         self._t_state = self._t_eval = 0.0  # time (s) of the last accepted state, and of the next evaluation
         # Contact acts on the top surface and on the crack faces as they open; on the crack faces with the
@@ -145,10 +146,10 @@ class Problem:
             self.visco.update(self.kin.F(w))
         self._t_state = self._t_eval
 
-    def erode(self, w: dolfinx.fem.Function, solver=None) -> bool:
+    def erode(self, w: dolfinx.fem.Function, solver) -> bool:
         """Erode now the core's cells that the balanced state w lets go (see :mod:`skinfem.erosion`): those past
         their critical energy density (local criterion), or the whole front on trial (griffith: :meth:`keep_erosion`
-        decides once the body is balanced again; with the balancing ``solver``, a trial whose quadratic estimate
+        decides once the body is balanced again; with the balancing ``solver`` a trial whose quadratic estimate
         of the release falls short of SCREEN x its cost is undone at once); whether any went (the state must then be
         balanced again)."""
         if self.erosion.criterion == "local":
@@ -159,14 +160,13 @@ class Problem:
         self._potential_before = assemble_scalar(self._potential)
         if self.erosion.trial(w) == 0:
             return False
-        if solver is not None:
-            # the quadratic model's release: the trial cells' energy plus what one Newton step would release
-            # (a negative decrement, an indefinite tangent near an instability, is no estimate: the trial is solved)
-            decrement = solver.newton_decrement()
-            estimate = self._potential_before - assemble_scalar(self._potential) + decrement
-            if decrement >= 0.0 and estimate < SCREEN * self.erosion.trial_cost:
-                self.erosion.undo()
-                return False
+        # the quadratic model's release: the trial cells' energy plus what one Newton step would release
+        # (a negative decrement, an indefinite tangent near an instability, is no estimate: the trial is solved)
+        decrement = solver.newton_decrement()
+        estimate = self._potential_before - assemble_scalar(self._potential) + decrement
+        if decrement >= 0.0 and estimate < SCREEN * self.erosion.trial_cost:
+            self.erosion.undo()
+            return False
         return True
 
     def keep_erosion(self, w: dolfinx.fem.Function) -> bool:
@@ -264,7 +264,7 @@ class Problem:
 
     def max_penetration(self, u) -> float:
         """Largest penetration (mm) of the top-surface nodes into the needle (0 if none); with a consumed core, of
-        every node of a living cell. ``deepest_inside`` is then that node's reference position (mm)."""
+        every node of a living cell; ``deepest_inside`` becomes that node's reference position (mm)."""
         if not hasattr(self, "_top_dofs"):
             fdim = self.model.mesh.topology.dim - 1
             self._top_dofs = dolfinx.fem.locate_dofs_topological(

@@ -289,7 +289,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
             f"F = {row['reaction_force_N'] * 1e3:9.4f} mN{crack}  Newton {info.newton}  cutbacks {info.cutbacks}"
             f"{'  ' + hybrid.kind if hybrid and hybrid.kind != 'static' else ''}")
         ext["W_max"] = max(ext.get("W_max", 0.0), abs(ext["W"]))
-        check_state(row, scene, bool(problem.visco), info, ext["W_max"], getattr(problem, "deepest_inside", None))
+        check_state(row, scene, bool(problem.visco), info, ext["W_max"], problem.deepest_inside)
         if impact is not None:
             if travel >= motion.final_depth_mm:
                 return f"the needle reached motion.final_depth_mm = {motion.final_depth_mm} mm"
