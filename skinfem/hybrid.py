@@ -38,6 +38,7 @@ class _Relaxer:
     """What the two relaxations share: a log, and the static Newton solve that confirms an equilibrium."""
 
     log = None
+    failed = ""  # how the last confirming solve that failed went
 
     def _say(self, msg: str) -> None:
         if self.log is not None:
@@ -46,12 +47,14 @@ class _Relaxer:
     def _confirm(self, static: NonlinearSolver, u: dolfinx.fem.Function, newton: int, krylov: int,
                  done: str) -> tuple[SolveStats | None, int]:
         """A static Newton solve from the current ``u``: if it converges, the step's stats (``newton``, ``krylov``
-        spent before it added) and ``done`` logged; else None, the iterations it spent, and ``u`` put back."""
+        spent before it added) and ``done`` logged; else None, the iterations it spent, and ``u`` put back
+        (``failed`` says how that solve went)."""
         here = u.x.array.copy()
         try:
             st = static.solve()
         except SolverError as err:
             u.x.array[:] = here
+            self.failed = f"{err.iterations} Newton, {err.path()}"
             return None, err.iterations
         self._say(f"{done}, {newton + st.newton} Newton iterations")
         return SolveStats(newton + st.newton, krylov + st.krylov, st.residual, st.reason), 0
@@ -182,7 +185,7 @@ class DynamicRelaxation(_Relaxer):
                 newton += spent
                 self._say(f"dynamic relaxation: {it} iterations ({peaks} kinetic peaks, {inverted} restarts after "
                           f"an inversion, {heavier} dofs made heavier), |R| {r_norm:.3e} N, static try failed "
-                          f"({spent} Newton)")
+                          f"({self.failed})")
                 wait = min(2 * wait, self.max_wait)
                 next_try = it + wait
         x.array[:] = start

@@ -69,10 +69,19 @@ class SolverError(RuntimeError):
     """A nonlinear solve that did not converge; ``reason`` is PETSc's SNESConvergedReason name, ``worst`` (if
     known) the node where the residual of the last iterate is largest."""
 
-    def __init__(self, reason: str, iterations: int, residual: float, worst: Worst | None = None):
+    def __init__(self, reason: str, iterations: int, residual: float, worst: Worst | None = None,
+                 history: tuple[float, ...] = ()):
         where = f"; {worst}" if worst is not None else ""
         super().__init__(f"SNES diverged: {reason} after {iterations} Newton iterations (|F| = {residual:.3e}){where}")
         self.reason, self.iterations, self.residual, self.worst = reason, iterations, residual, worst
+        self.history = history  # |F| (N) at the start and after each Newton iteration
+
+    def path(self) -> str:
+        """How |F| went: its first, smallest and last values."""
+        h = self.history
+        if len(h) < 2:
+            return f"|F| {self.residual:.2e}"
+        return f"|F| {h[0]:.2e} -> min {min(h):.2e} -> {h[-1]:.2e}"
 
     @property
     def at_start(self) -> bool:
@@ -113,6 +122,7 @@ class NonlinearSolver:
             opts[self.prefix + k] = v
         if merged.get("pc_type") == "gamg":
             self.A.setNearNullSpace(rigid_body_modes(u.function_space, self.b))
+        self.snes.setConvergenceHistory(reset=True)
         self.snes.setFunction(self._residual, self.b)
         self.snes.setJacobian(self._jacobian, self.A)
         self.snes.setFromOptions()
@@ -185,7 +195,8 @@ class NonlinearSolver:
         self.u.x.scatter_forward()
         name = _REASONS.get(reason, str(reason))
         if reason <= 0 or not np.isfinite(res):
-            raise SolverError(name, its, res, self._worst())
+            history = tuple(float(r) for r in self.snes.getConvergenceHistory()[0])
+            raise SolverError(name, its, res, self._worst(), history)
         return SolveStats(its, self.snes.getLinearSolveIterations(), res, name)
 
     def _worst(self) -> Worst:

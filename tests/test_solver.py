@@ -59,6 +59,9 @@ def test_iteration_budget_gives_typed_error():
     with pytest.raises(SolverError) as err:
         s.solve()
     assert err.value.reason == "DIVERGED_MAX_IT" and err.value.iterations == 1
+    h = err.value.history  # |F| before and after the one Newton step: Newton from a smooth state reduces it
+    assert len(h) == 2 and h[1] < h[0] and np.isclose(h[1], err.value.residual)
+    assert f"{h[0]:.2e}" in err.value.path()
 
 
 def test_failure_names_where_the_residual_is_largest():
