@@ -38,26 +38,24 @@ class _Relaxer:
     """What the two relaxations share: a log, and the static Newton solve that confirms an equilibrium."""
 
     log = None
-    failed = ""  # how the last confirming solve that failed went
 
     def _say(self, msg: str) -> None:
         if self.log is not None:
             self.log("    " + msg)
 
     def _confirm(self, static: NonlinearSolver, u: dolfinx.fem.Function, newton: int, krylov: int,
-                 done: str) -> tuple[SolveStats | None, int]:
+                 done: str) -> tuple[SolveStats | None, SolverError | None]:
         """A static Newton solve from the current ``u``: if it converges, the step's stats (``newton``, ``krylov``
-        spent before it added) and ``done`` logged; else None, the iterations it spent, and ``u`` put back
-        (``failed`` says how that solve went)."""
+        spent before it added) and ``done`` logged; else None, the solve's error (its iterations, how |F| went),
+        and ``u`` put back."""
         here = u.x.array.copy()
         try:
             st = static.solve()
         except SolverError as err:
             u.x.array[:] = here
-            self.failed = f"{err.iterations} Newton, {err.path()}"
-            return None, err.iterations
+            return None, err
         self._say(f"{done}, {newton + st.newton} Newton iterations")
-        return SolveStats(newton + st.newton, krylov + st.krylov, st.residual, st.reason), 0
+        return SolveStats(newton + st.newton, krylov + st.krylov, st.residual, st.reason), None
 
 
 class Relaxation(_Relaxer):
@@ -103,11 +101,11 @@ class Relaxation(_Relaxer):
             if st.newton <= 5:
                 tau *= 4.0
             if since >= wait:
-                done, spent = self._confirm(static, self.u, its, kry, f"relaxation across a snap: {taken} "
-                                            f"pseudo-steps, tau {self.tau0:.3g} -> {tau:.3g} s^2")
+                done, failed = self._confirm(static, self.u, its, kry, f"relaxation across a snap: {taken} "
+                                             f"pseudo-steps, tau {self.tau0:.3g} -> {tau:.3g} s^2")
                 if done is not None:
                     return done
-                its += spent
+                its += failed.iterations
                 wait, since = min(2 * wait, 16), 0
         self._say(f"relaxation reached no equilibrium in {self.max_steps} attempts (tau {tau:.3g} s^2)")
         raise SolverError(f"relaxation reached no equilibrium in {self.max_steps} attempts", its, float("nan"))
@@ -178,14 +176,14 @@ class DynamicRelaxation(_Relaxer):
             if it == next_try:
                 r_norm = b.norm()
                 tries += 1
-                done, spent = self._confirm(static, static.u, newton, 0, f"dynamic relaxation across a snap: "
-                                            f"{it} explicit iterations ({peaks} kinetic peaks), {tries} static tries")
+                done, failed = self._confirm(static, static.u, newton, 0, f"dynamic relaxation across a snap: "
+                                             f"{it} explicit iterations ({peaks} kinetic peaks), {tries} static tries")
                 if done is not None:
                     return done
-                newton += spent
+                newton += failed.iterations
                 self._say(f"dynamic relaxation: {it} iterations ({peaks} kinetic peaks, {inverted} restarts after "
                           f"an inversion, {heavier} dofs made heavier), |R| {r_norm:.3e} N, static try failed "
-                          f"({self.failed})")
+                          f"({failed.iterations} Newton, {failed.path()})")
                 wait = min(2 * wait, self.max_wait)
                 next_try = it + wait
         x.array[:] = start
