@@ -5,7 +5,7 @@ and to the viscous regularisation of its softening (off by default).
 Prints and writes benchmarks/output/puncture.md: per run DOFs, wall time, steps, Newton iterations, cutbacks, peak
 force (N per mm of blade), travel at epidermis puncture, and their errors against the finest mesh.
 
-    env/run python3 benchmarks/puncture.py [mesh|stiffness|viscosity|all]
+    env/run python3 benchmarks/puncture.py [mesh|stiffness|viscosity|all|axisymmetric|strip|quarter]
 
 ``axisymmetric`` (not in ``all``): the axisymmetric consumed core (demos/puncture_axisymmetric.toml, whole needle) at
 h = 10, 8 and 6 um to 120 um of travel, past the hole through the epidermis, for both core criteria (local, the default,
@@ -14,6 +14,10 @@ and Griffith); errors against the finest mesh of each.
 ``strip`` (not in ``all``): the 3D quarter model (demos/puncture_quarter.toml, h = 12 um, quasi-static to 93.6 um of
 travel, just before the snap) for cohesive radii 25 um (the paper's), 100 um and the whole plane, and the 100 um strip
 with a 6 um tip zone (the mesh check); forces for the whole needle.
+
+``quarter`` (not in ``all``): the 3D quarter model as the demo runs it (hybrid, the epidermis snap crossed by dynamic
+relaxation), through the snap to 100 um of travel, at h = 20, 15 and 12 um (``mesh.refine`` 0.6, 0.8, 1); peak
+force and the travel at the first force drop (the 3D puncture), errors against h = 12 um.
 """
 
 from __future__ import annotations
@@ -60,6 +64,23 @@ def one3d(label: str, extra: list[str]) -> dict:
                travel_end_um=1e3 * r.rows[-1]["needle_travel_mm"],
                reach_um=1e3 * r.rows[-1]["crack_damaged_radius_mm"],
                edge_at_um=1e3 * edge.needle_travel_mm if edge else float("nan"), status=status)
+    print(row, flush=True)
+    return row
+
+
+def one_quarter(label: str, extra: list[str]) -> dict:
+    scene = load_scene(SCENE.parent / "puncture_quarter.toml", COMMON + ["motion.final_depth_mm=0.1", *extra])
+    r, status = run_or_stop(scene, log=lambda m: None)
+    ev = {e.name: e for e in r.events}
+    peak, drop = ev.get("peak_force"), ev.get("first_force_drop")
+    nan = float("nan")
+    last = r.rows[-1] if r.rows else {}
+    row = dict(run=label, h_um=scene.mesh.h_path * 1e3, dofs=r.dofs, wall_s=r.wall, steps=r.steps, newton=r.newton,
+               krylov=r.krylov, cutbacks=r.cutbacks, peak_force_mN=1e3 * peak.reaction_force_N if peak else nan,
+               peak_travel_um=1e3 * peak.needle_travel_mm if peak else nan,
+               first_drop_travel_um=1e3 * drop.needle_travel_mm if drop else nan,
+               force_100um_mN=1e3 * last.get("reaction_force_N", nan),
+               relaxed_share=last.get("energy_residual_mJ", nan) / last.get("external_work_mJ", nan), status=status)
     print(row, flush=True)
     return row
 
@@ -131,6 +152,13 @@ def main() -> None:
                 "model, P2, quasi-static, h = 12 um, to 93.6 um of travel; forces for the whole needle", "",
                 "Cohesive radius (reference: the whole plane) and the mesh check", "",
                 table(rows, rows[2], "force_end_mN", "force_90um_mN")]
+    if what == "quarter":
+        rows = [one_quarter(f"h {12 / f:g} um", [f"mesh.refine={f}"]) for f in (0.6, 0.8, 1.0)]
+        text = [f"3D puncture benchmark, {date.today()}, {platform.node()} ({platform.machine()}, 1 rank), quarter "
+                "model (demos/puncture_quarter.toml), P2, hybrid + dynamic relaxation, 0.36 mm/s, to 100 um of "
+                "travel; forces for the whole needle; relaxed_share = energy residual / work at the end (the snap's "
+                "kinetic energy, removed)", "", "Mesh (reference: the finest)", "",
+                table(rows, rows[-1], "peak_force_mN", "first_drop_travel_um")]
     out = Path(__file__).resolve().parent / "output"
     out.mkdir(exist_ok=True)
     (out / f"puncture_{what}.md").write_text("\n".join(text) + "\n")

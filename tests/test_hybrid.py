@@ -7,7 +7,11 @@ force, the puncture travel, the force at the end and the cohesive dissipation mu
 not assumed: where the crack arrests after an unstable snap depends on the path through it (inertia overshoots, a
 return to static steps or an overdamped flow stops it earlier): 2.6 % (inertia) and 4.7 % (relaxation, before its
 cut-back-once rule) in the force just after the snap (165 um), 0.4 % / 0.7 % by 200 um, dissipation within 0.5 %
-(2026-12-13). Hence 2 % and 1 %."""
+(2026-12-13). On another machine (2026-12-14) the same inertia crossing arrested 1.7 % lower in force than the
+dynamic run (-2.2 % at 200 um, where the crack's next advance, into the dermis at 185 um, is being crossed;
+dissipation +1.1 %), and with solver.atol 2e-10 instead of 1e-10, a roundoff-level change, within 0.1 % again:
+the arrest after a snap has nearby states that roundoff selects between (the dynamic run gave the same digits with
+either tolerance). Hence 3 % and 2 %, against the snap's 70 % force drop."""
 
 from __future__ import annotations
 
@@ -50,8 +54,8 @@ def test_hybrid_gives_the_dynamic_puncture(snap):
     tail = dyn.rows[-4:]  # settled (kinetic energy ~1e-11 mJ/mm) and monotone in depth
     force = np.interp(last_b["needle_depth_mm"], [r["needle_depth_mm"] for r in tail],
                       [r["reaction_force_N"] for r in tail])
-    assert last_b["reaction_force_N"] == pytest.approx(force, rel=0.02)
-    assert last_b["cohesive_dissipation_mJ"] == pytest.approx(last_a["cohesive_dissipation_mJ"], rel=0.01)
+    assert last_b["reaction_force_N"] == pytest.approx(force, rel=0.03)
+    assert last_b["cohesive_dissipation_mJ"] == pytest.approx(last_a["cohesive_dissipation_mJ"], rel=0.02)
     W = last_b["external_work_mJ"]
     assert (last_b["relaxed_kinetic_mJ"] > 0) if snap == "inertia" else (last_b["relaxed_kinetic_mJ"] == 0)
     assert -0.02 * W < last_b["energy_residual_mJ"] < 0.06 * W  # numerical dissipation, never a gain
