@@ -9,12 +9,14 @@ Two numbers decide it for a needle driven at speed v into a layer stack of depth
   the stack, free top and fixed base): a load applied over t_load >> T_1 excites no vibration. t_load is the
   velocity ramp time if there is one, otherwise the time to travel one tip radius.
 
-Quasi-static is chosen when v / c_s < 1e-3 and t_load > 10 T_1, and nothing else needs inertia: an impact is
-dynamic by definition, and a crack is dynamic because its growth can be unstable (the puncture is a
-snap-through, which quasi-static stepping cannot pass: measured in plane strain, it stops at the snap at 156 um).
-``"hybrid"`` (quasi-static steps, the snaps crossed by dynamics or relaxation: :mod:`skinfem.hybrid`) is never
-chosen automatically: it equals the dynamic puncture in plane strain (0.3 %), and in 3D only its dynamic relaxation
-has crossed the snap, with no 3D dynamic run through it to check it against (the choice stays the user's).
+Quasi-static is chosen when v / c_s < 1e-3 and t_load > 10 T_1 and nothing else needs more: an impact is dynamic
+by definition (the needle moves under its own inertia), and so is a fast needle. A slow needle with a crack gets the
+hybrid analysis (:mod:`skinfem.hybrid`): quasi-static steps, and only a step quasi-static Newton cannot take (the
+puncture is a snap-through: in plane strain quasi-static stepping stops at the snap, 156 um) crossed by
+``solver.snap``, dynamic relaxation by default. Measured (the README's Puncture section): in plane strain it equals
+the dynamic puncture (force and dissipation within 1 %) in half its wall time (h = 8 um, to 200 um: 22 s against
+42 s); in 3D dynamics throughout needs 1e-8 s steps through the snap (hours), the relaxation crosses it in minutes;
+the axisymmetric consumed core and Griffith's criterion are built on its settling passes.
 """
 
 from __future__ import annotations
@@ -55,18 +57,19 @@ def estimate(scene) -> Regime:
     t_tip = scene.needle.tip_radius_mm / v if v > 0 else float("inf")
     t_load = m.ramp_time_s if (m.drive == "velocity" and m.ramp_time_s > 0) else t_tip
     mach = v / c_s
+    slow = mach < MACH_LIMIT and t_load > PERIODS_LIMIT * T1
     if m.drive == "impact":
         choice, reason = "dynamic", "an impact: the needle moves under its own inertia"
     elif scene.cohesive.enabled and scene.skin.model == "axisymmetric" and scene.cohesive.core_criterion == "griffith":
         choice, reason = "hybrid", ("a consumed core eroded by Griffith's criterion: its trial erosions are static "
                                     "energy balances, quasi-static steps with the snaps crossed")
-    elif scene.cohesive.enabled:
-        choice, reason = "dynamic", ("cracks: crack growth can be unstable (the puncture is a snap-through), "
-                                     "which quasi-static stepping cannot pass")
-    elif mach < MACH_LIMIT and t_load > PERIODS_LIMIT * T1:
-        choice, reason = "quasi-static", "slow loading: inertia forces are negligible"
-    else:
+    elif not slow:
         choice, reason = "dynamic", "inertia matters: fast needle or loading time near the skin's periods"
+    elif scene.cohesive.enabled:
+        choice, reason = "hybrid", (f"cracks in slow loading: quasi-static steps, and a step quasi-static Newton "
+                                    f"cannot take (crack growth can snap through) crossed by {scene.solver.snap}")
+    else:
+        choice, reason = "quasi-static", "slow loading: inertia forces are negligible"
     requested = scene.solver.analysis
     if requested != "auto":
         if requested != choice:

@@ -336,16 +336,16 @@ class Mesh(_Strict):
 class Solver(_Strict):
     """Analysis type, time stepping and PETSc options (passed to our SNES under its own prefix).
 
-    ``analysis = "auto"`` chooses quasi-static or dynamic from the scene's inertia estimates
-    (:mod:`skinfem.regime`); the choice and the estimates are written with the outputs. ``"hybrid"``: quasi-static
-    steps, dynamic ones only through the instabilities (crack snap-through) until equilibrium is found again
-    (:mod:`skinfem.hybrid`). Rayleigh damping
+    ``analysis = "auto"`` chooses from the scene's inertia estimates (:mod:`skinfem.regime`): quasi-static, dynamic
+    (impact, fast needle) or, for a slow needle with a crack, hybrid; the choice and the estimates are written with
+    the outputs. ``"hybrid"``: quasi-static steps, and only a step quasi-static Newton cannot take (a crack's
+    snap-through) crossed by ``snap`` (:mod:`skinfem.hybrid`). Rayleigh damping
     C = rayleigh_mass_per_s M + rayleigh_stiffness_s K0 (K0: the skin's small-strain stiffness) acts in dynamic
     runs; off by default."""
 
     analysis: Literal["auto", "quasi-static", "dynamic", "hybrid"] = "auto"
-    # how a hybrid analysis crosses a snap (skinfem.hybrid)
-    snap: Literal["inertia", "relaxation", "dynamic-relaxation"] = "inertia"
+    # how a hybrid analysis crosses a snap (skinfem.hybrid): the only one that crosses the 3D snap in useful time
+    snap: Literal["inertia", "relaxation", "dynamic-relaxation"] = "dynamic-relaxation"
     rayleigh_mass_per_s: float = Field(default=0.0, ge=0.0, le=1e9)
     rayleigh_stiffness_s: float = Field(default=0.0, ge=0.0, le=1.0)
     scheme: Literal["newmark", "generalized-alpha"] = "generalized-alpha"

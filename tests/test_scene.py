@@ -76,8 +76,8 @@ BAD = [
      "core_criterion = 'griffith'", "axisymmetric"),
     ({"cohesive": {"enabled": True, "core_criterion": "griffith"}, "solver": {"analysis": "dynamic"}}, "scene",
      "core_criterion = 'griffith'", "'hybrid'"),
-    ({"cohesive": {"enabled": True, "core_criterion": "griffith"}}, "scene", "core_criterion = 'griffith'",
-     "'dynamic-relaxation'"),
+    ({"cohesive": {"enabled": True, "core_criterion": "griffith"}, "solver": {"snap": "inertia"}}, "scene",
+     "core_criterion = 'griffith'", "'dynamic-relaxation'"),
     ({"cohesive": {"core_criterion": "energy"}}, "cohesive.core_criterion", "energy", "'local' or 'griffith'"),
     ({"cohesive": {"planes": 3}}, "cohesive.planes", "3", "1 or 2"),
     ({"skin": {"model": "half"}, "cohesive": {"enabled": True, "stiffness_N_per_mm3": 2.9}}, "scene", "0.2529",
@@ -172,7 +172,9 @@ def test_inertia_estimate_chooses_the_analysis():
     assert r.lowest_period_s == pytest.approx(4 * (0.075 / (4.0991 / 1.1e-9) ** 0.5 + 0.725 / c))
     assert estimate(load_scene(None, ["motion.velocity_mm_per_s=1000"])).analysis == "dynamic"
     assert estimate(load_scene(None, ['motion.drive="impact"', "motion.final_time_s=1e-4"])).analysis == "dynamic"
-    assert estimate(load_scene(None, ['skin.model="plane-strain"', "cohesive.enabled=true"])).analysis == "dynamic"
+    cracked = ['skin.model="plane-strain"', "cohesive.enabled=true"]
+    assert estimate(load_scene(None, cracked)).analysis == "hybrid"  # slow: quasi-static steps, snaps crossed
+    assert estimate(load_scene(None, cracked + ["motion.velocity_mm_per_s=1000"])).analysis == "dynamic"
     forced = estimate(load_scene(None, ['solver.analysis="dynamic"']))
     assert forced.analysis == "dynamic" and "override" in forced.reason and "quasi-static" in forced.reason
     assert "v/c_s" in forced.describe()
