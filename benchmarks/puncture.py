@@ -16,8 +16,8 @@ travel, just before the snap) for cohesive radii 25 um (the paper's), 100 um and
 with a 6 um tip zone (the mesh check); forces for the whole needle.
 
 ``quarter`` (not in ``all``): the 3D quarter model as the demo runs it (hybrid, the epidermis snap crossed by dynamic
-relaxation), through the snap to 100 um of travel, at h = 20, 15 and 12 um (``mesh.refine`` 0.6, 0.8, 1); peak
-force and the travel at the first force drop (the 3D puncture), errors against h = 12 um.
+relaxation), through the snap to 100 um of travel, at h = 20, 15, 12 and 10 um (``mesh.refine`` 0.6, 0.8, 1,
+1.2); peak force and the travel at the first force drop (the 3D puncture), errors against h = 10 um.
 """
 
 from __future__ import annotations
@@ -153,7 +153,7 @@ def main() -> None:
                 "Cohesive radius (reference: the whole plane) and the mesh check", "",
                 table(rows, rows[2], "force_end_mN", "force_90um_mN")]
     if what == "quarter":
-        rows = [one_quarter(f"h {12 / f:g} um", [f"mesh.refine={f}"]) for f in (0.6, 0.8, 1.0)]
+        rows = [one_quarter(f"h {12 / f:g} um", [f"mesh.refine={f}"]) for f in (0.6, 0.8, 1.0, 1.2)]
         text = [f"3D puncture benchmark, {date.today()}, {platform.node()} ({platform.machine()}, 1 rank), quarter "
                 "model (demos/puncture_quarter.toml), P2, hybrid + dynamic relaxation, 0.36 mm/s, to 100 um of "
                 "travel; forces for the whole needle; relaxed_share = energy residual / work at the end (the snap's "
