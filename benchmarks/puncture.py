@@ -38,7 +38,7 @@ COMMON = ["output.render=false", "output.xdmf=false", "output.plots=false", "mot
 def one(label: str, extra: list[str]) -> dict:
     scene = load_scene(SCENE, COMMON + extra)
     r, status = run_or_stop(scene, log=lambda m: None)
-    ev = {e.name: e for e in r.events}
+    ev = r.events_by_name
     peak, punct = ev.get("insertion_force"), ev.get("epidermis_puncture")
     row = dict(run=label, h_um=scene.mesh.h_path * 1e3, K_N_per_mm3=scene.cohesive_law().K, dofs=r.dofs,
                wall_s=r.wall, steps=r.steps, newton=r.newton, cutbacks=r.cutbacks,
@@ -56,7 +56,7 @@ def one3d(label: str, extra: list[str]) -> dict:
     scene = load_scene(SCENE.parent / "puncture_quarter.toml", COMMON + [
         "mesh.size_path_mm=0.012", "motion.final_time_s=0.31", 'solver.analysis="quasi-static"', *extra])
     r, status = run_or_stop(scene, log=lambda m: None)
-    ev = {e.name: e for e in r.events}
+    ev = r.events_by_name
     edge = ev.get("crack_at_cohesive_edge")
     row = dict(run=label, dofs=r.dofs, wall_s=r.wall, steps=r.steps, newton=r.newton, cutbacks=r.cutbacks,
                force_90um_mN=1e3 * (force_at_depth(r.rows, 0.09) or float("nan")),
@@ -71,7 +71,7 @@ def one3d(label: str, extra: list[str]) -> dict:
 def one_quarter(label: str, extra: list[str]) -> dict:
     scene = load_scene(SCENE.parent / "puncture_quarter.toml", COMMON + ["motion.final_depth_mm=0.1", *extra])
     r, status = run_or_stop(scene, log=lambda m: None)
-    ev = {e.name: e for e in r.events}
+    ev = r.events_by_name
     peak, drop = ev.get("peak_force"), ev.get("first_force_drop")
     nan = float("nan")
     last = r.rows[-1] if r.rows else {}
@@ -88,7 +88,7 @@ def one_quarter(label: str, extra: list[str]) -> dict:
 def one_axi(label: str, extra: list[str]) -> dict:
     scene = load_scene(SCENE.parent / "puncture_axisymmetric.toml", COMMON + ["motion.final_depth_mm=0.12", *extra])
     r, status = run_or_stop(scene, log=lambda m: None)
-    ev = {e.name: e for e in r.events}
+    ev = r.events_by_name
     peak, punct, drop = ev.get("insertion_force"), ev.get("epidermis_puncture"), ev.get("first_force_drop")
     nan = float("nan")
     row = dict(run=label, criterion=scene.cohesive.core_criterion, h_um=scene.mesh.h_path * 1e3, dofs=r.dofs,

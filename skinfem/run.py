@@ -54,6 +54,11 @@ class RunResult:
     regime: object = None  # skinfem.regime.Regime: the analysis used and why
     stop_reason: str = ""  # why a run ended before its end time without failing (impact: rebound, depth)
 
+    @property
+    def events_by_name(self) -> dict:
+        """The history's events (:class:`skinfem.events.Event`) by name; an event that did not happen is absent."""
+        return {e.name: e for e in self.events}
+
 
 class Monitor:
     """Evaluates the reported quantities of a converged step."""

@@ -37,7 +37,7 @@ TABLE4 = {5: (0.06, 75.0), 10: (0.27, 74.0), 20: (1.22, 73.3), 22: (1.77, 73.3)}
 
 def _summarise(label: str, scene, result, error: str = "") -> dict:
     rows = result.rows
-    ev = {e.name: e for e in result.events}
+    ev = result.events_by_name
     vm = [max(r[k] for r in rows) for k in rows[0] if k.startswith("max_von_mises")] if rows else []
     peak, punct, ins = ev.get("peak_force"), ev.get("epidermis_puncture"), ev.get("insertion_force")
     deepest = ev.get("deepest")

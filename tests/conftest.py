@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import functools
 import math
+from pathlib import Path
 
 import pytest
 
-from skinfem.scene import Scene, scene_from_dict
+from skinfem.run import RunResult, run
+from skinfem.scene import Scene, load_scene, scene_from_dict
 
 
 def half_space(shape: str = "rounded-cone", depth: float = 0.004, h: float = 0.001, tip: float = 0.02,
@@ -28,6 +31,18 @@ def half_space(shape: str = "rounded-cone", depth: float = 0.004, h: float = 0.0
     for k, v in sections.items():
         data.setdefault(k, {}).update(v)
     return scene_from_dict(data)
+
+
+@functools.cache
+def _run_once(path: Path, overrides: tuple[str, ...]) -> tuple[Scene, RunResult]:
+    scene = load_scene(path, list(overrides))
+    return scene, run(scene, None, log=lambda m: None)
+
+
+def run_once(path: Path, overrides: list[str]) -> tuple[Scene, RunResult]:
+    """The scene file at ``path`` with ``overrides``, run silently without output files; cached, so the tests that
+    share a run (a fixture's parameters, a comparison of two runs) pay for it once per worker."""
+    return _run_once(path, tuple(overrides))
 
 
 def plane_strain_modulus(layer) -> float:

@@ -35,10 +35,6 @@ def _run(analysis: str, snap: str = "inertia"):
     return run(scene, None, log=lambda m: None)
 
 
-def _events(result):
-    return {e.name: e for e in result.events}
-
-
 @pytest.mark.parametrize("snap", ["inertia", "relaxation", "dynamic-relaxation"])
 def test_hybrid_gives_the_dynamic_puncture(snap):
     dyn, hyb = _run("dynamic"), _run("hybrid", snap)
@@ -46,7 +42,7 @@ def test_hybrid_gives_the_dynamic_puncture(snap):
     crossed = "dynamic" if snap == "inertia" else "relaxed"
     assert kinds[0] == "static" and crossed in kinds
     assert "static" in kinds[kinds.index(crossed):]  # back to quasi-static steps after the snap
-    a, b = _events(dyn), _events(hyb)
+    a, b = dyn.events_by_name, hyb.events_by_name
     assert b["insertion_force"].reaction_force_N == pytest.approx(a["insertion_force"].reaction_force_N, rel=0.02)
     assert b["epidermis_puncture"].needle_depth_mm == pytest.approx(a["epidermis_puncture"].needle_depth_mm,
                                                                     rel=0.05)

@@ -8,10 +8,10 @@ traction-free crack area, and the insertion force and puncture travel are mesh-o
 
 from __future__ import annotations
 
-import functools
 from pathlib import Path
 
 import pytest
+from conftest import run_once
 
 from skinfem.run import run
 from skinfem.scene import load_scene
@@ -23,10 +23,8 @@ QUIET = ["output.xdmf=false", "output.render=false", "output.plots=false", "moti
 MESHES = (0.008, 0.0057)  # mesh size at the needle path (mm)
 
 
-@functools.cache
 def _run(h: float):
-    scene = load_scene(SCENE, QUIET + [f"mesh.size_path_mm={h}"])
-    return scene, run(scene, None, log=lambda m: None)
+    return run_once(SCENE, QUIET + [f"mesh.size_path_mm={h}"])
 
 
 @pytest.fixture(params=MESHES, ids=[f"h{h * 1e3:g}um" for h in MESHES])
@@ -34,13 +32,9 @@ def punctured(request):
     return _run(request.param)
 
 
-def _events(result):
-    return {e.name: e for e in result.events}
-
-
 def test_epidermis_splits_with_a_force_drop(punctured):
     scene, result = punctured
-    ev = _events(result)
+    ev = result.events_by_name
     assert {"insertion_force", "first_force_drop", "epidermis_puncture", "dermis_entry"} <= set(ev)
     peak, punct = ev["insertion_force"], ev["epidermis_puncture"]
     t_epi = scene.skin.layers[0].thickness_mm
@@ -56,7 +50,7 @@ def test_energy_balance_and_dissipation(punctured):
     scene, result = punctured
     rows = result.rows
     law = scene.cohesive_law()
-    peak = next(i for i, r in enumerate(rows) if r["time_s"] >= _events(result)["insertion_force"].time_s)
+    peak = next(i for i, r in enumerate(rows) if r["time_s"] >= result.events_by_name["insertion_force"].time_s)
     for r in rows[1:peak + 1]:  # quasi-static part: numerical dissipation negligible, balance within 2 %
         assert abs(r["energy_residual_mJ"]) < 0.02 * r["external_work_mJ"]
     last = rows[-1]
@@ -68,7 +62,7 @@ def test_energy_balance_and_dissipation(punctured):
 
 def test_mesh_objectivity():
     """Insertion force and puncture travel of the two meshes within 5 %."""
-    out = [_events(_run(h)[1]) for h in MESHES]
+    out = [_run(h)[1].events_by_name for h in MESHES]
     for name in ("insertion_force", "epidermis_puncture"):
         a, b = out[0][name], out[1][name]
         assert b.needle_depth_mm == pytest.approx(a.needle_depth_mm, rel=0.05), name
@@ -93,4 +87,4 @@ def test_3d_crack_starts_at_the_epidermis_bottom_and_spreads_to_its_strip_edge()
     reach = [r["crack_damaged_radius_mm"] for r in rows]
     assert max(reach) <= rc + 1e-9 and reach == sorted(reach)  # bounded by the strip; damage does not heal
     assert max(reach) > 0.5 * rc  # it spread sideways, well beyond the tip's 20 um
-    assert "crack_at_cohesive_edge" in _events(result)
+    assert "crack_at_cohesive_edge" in result.events_by_name

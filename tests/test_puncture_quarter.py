@@ -11,13 +11,10 @@ snap's kinetic energy)."""
 
 from __future__ import annotations
 
-import functools
 from pathlib import Path
 
 import pytest
-
-from skinfem.run import run
-from skinfem.scene import load_scene
+from conftest import run_once
 
 SCENE = Path(__file__).resolve().parent.parent / "demos" / "puncture_quarter.toml"
 COARSE = ["output.xdmf=false", "output.render=false", "output.plots=false", "motion.final_depth_mm=0.1",
@@ -25,10 +22,8 @@ COARSE = ["output.xdmf=false", "output.render=false", "output.plots=false", "mot
 REFINE = (0.6, 0.8)  # mesh.refine: h = 20 and 15 um at the path (the demo's 12 um / refine)
 
 
-@functools.cache
 def _run(refine: float):
-    scene = load_scene(SCENE, COARSE + [f"mesh.refine={refine}"])
-    return scene, run(scene, None, log=lambda m: None)
+    return run_once(SCENE, COARSE + [f"mesh.refine={refine}"])
 
 
 @pytest.fixture(params=REFINE, ids=[f"h{12 / f:g}um" for f in REFINE])
@@ -36,13 +31,9 @@ def punctured(request):
     return _run(request.param)
 
 
-def _events(result):
-    return {e.name: e for e in result.events}
-
-
 def test_the_epidermis_snaps_open_under_the_needle(punctured):
     scene, result = punctured
-    ev = _events(result)
+    ev = result.events_by_name
     peak, drop = ev["peak_force"], ev["first_force_drop"]
     t_epi = scene.skin.layers[0].thickness_mm
     assert t_epi < peak.needle_travel_mm < drop.needle_travel_mm  # the layer bends well past its thickness first
@@ -55,7 +46,7 @@ def test_the_epidermis_snaps_open_under_the_needle(punctured):
 
 def test_energy_balance_through_the_snap(punctured):
     _, result = punctured
-    drop = _events(result)["first_force_drop"]
+    drop = result.events_by_name["first_force_drop"]
     before = [r for r in result.rows if r["time_s"] < drop.time_s]
     work = before[-1]["external_work_mJ"]  # done up to the snap
     assert all(abs(r["energy_residual_mJ"]) < 0.01 * work for r in before)
@@ -66,7 +57,7 @@ def test_energy_balance_through_the_snap(punctured):
 
 def test_mesh_objectivity():
     """Peak force and the travel at the first force drop of the two meshes within 5 %."""
-    coarse, fine = (_events(_run(f)[1]) for f in REFINE)
+    coarse, fine = (_run(f)[1].events_by_name for f in REFINE)
     assert fine["peak_force"].reaction_force_N == pytest.approx(coarse["peak_force"].reaction_force_N, rel=0.05)
     assert fine["first_force_drop"].needle_travel_mm == pytest.approx(coarse["first_force_drop"].needle_travel_mm,
                                                                        rel=0.05)
