@@ -32,6 +32,11 @@ from .stepping import Stepper
 MAX_WAIT = 32
 #: Passes of ``settle`` within one step at most (one eroded front layer each); the rest waits for the next step.
 MAX_SETTLE = 200
+#: A relaxation's confirming solve gets PROBE_ITERATIONS Newton iterations to lower |F| below PROBE_FALL x its start;
+#: one that does not is given up (a relaxed state short of the equilibrium: Newton stagnates there), one that does
+#: goes on with the rest of the solver's budget, so a try that converges is not cut short.
+PROBE_ITERATIONS = 4
+PROBE_FALL = 0.5
 
 
 class _Relaxer:
@@ -50,10 +55,19 @@ class _Relaxer:
         and ``u`` put back."""
         here = u.x.array.copy()
         try:
-            st = static.solve()
-        except SolverError as err:
-            u.x.array[:] = here
-            return None, err
+            st = static.solve(max_it=PROBE_ITERATIONS)
+        except SolverError as probe:
+            h = probe.history
+            if probe.reason != "DIVERGED_MAX_IT" or len(h) < 2 or not h[-1] < PROBE_FALL * h[0]:
+                u.x.array[:] = here
+                return None, probe
+            try:  # converging: on from the probe's last iterate, as one solve would have gone
+                rest = static.solve(max_it=static.max_it - probe.iterations)
+            except SolverError as err:
+                u.x.array[:] = here
+                return None, SolverError(err.reason, probe.iterations + err.iterations, err.residual, err.worst,
+                                         h + err.history[1:], probe.krylov + err.krylov)
+            st = SolveStats(probe.iterations + rest.newton, probe.krylov + rest.krylov, rest.residual, rest.reason)
         self._say(f"{done}, {newton + st.newton} Newton iterations")
         return SolveStats(newton + st.newton, krylov + st.krylov, st.residual, st.reason), None
 

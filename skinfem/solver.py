@@ -70,11 +70,12 @@ class SolverError(RuntimeError):
     known) the node where the residual of the last iterate is largest."""
 
     def __init__(self, reason: str, iterations: int, residual: float, worst: Worst | None = None,
-                 history: tuple[float, ...] = ()):
+                 history: tuple[float, ...] = (), krylov: int = 0):
         where = f"; {worst}" if worst is not None else ""
         super().__init__(f"SNES diverged: {reason} after {iterations} Newton iterations (|F| = {residual:.3e}){where}")
         self.reason, self.iterations, self.residual, self.worst = reason, iterations, residual, worst
         self.history = history  # |F| (N) at the start and after each Newton iteration
+        self.krylov = krylov
 
     def path(self) -> str:
         """How |F| went: its first, smallest and last values."""
@@ -172,17 +173,29 @@ class NonlinearSolver:
         du.destroy()
         return float(decrement)
 
-    def solve(self, fallback: np.ndarray | None = None) -> SolveStats:
-        """Solve from the current value of ``u`` (the initial guess); ``u`` holds the solution on return. If the
-        guess is outside the residual's domain (det F <= 0 before any Newton step) and ``fallback`` (a dof array,
-        e.g. the last converged state) is given, start again from it."""
+    @property
+    def max_it(self) -> int:
+        """The Newton iteration budget of a solve."""
+        return self.snes.getTolerances()[3]
+
+    def solve(self, fallback: np.ndarray | None = None, max_it: int | None = None) -> SolveStats:
+        """Solve from the current value of ``u`` (the initial guess); ``u`` holds the solution on return, or the
+        last iterate on failure. If the guess is outside the residual's domain (det F <= 0 before any Newton step)
+        and ``fallback`` (a dof array, e.g. the last converged state) is given, start again from it. ``max_it``:
+        this solve's Newton budget instead of the solver's."""
+        budget = self.max_it
+        if max_it is not None:
+            self.snes.setTolerances(max_it=max_it)
         try:
-            return self._solve()
-        except SolverError as err:
-            if fallback is None or not err.at_start:
-                raise
-            self.u.x.array[:] = fallback
-            return self._solve()
+            try:
+                return self._solve()
+            except SolverError as err:
+                if fallback is None or not err.at_start:
+                    raise
+                self.u.x.array[:] = fallback
+                return self._solve()
+        finally:
+            self.snes.setTolerances(max_it=budget)
 
     def _solve(self) -> SolveStats:
         dolfinx.fem.petsc.set_bc(self.u.x.petsc_vec, self.bcs)
@@ -196,7 +209,7 @@ class NonlinearSolver:
         name = _REASONS.get(reason, str(reason))
         if reason <= 0 or not np.isfinite(res):
             history = tuple(float(r) for r in self.snes.getConvergenceHistory()[0])
-            raise SolverError(name, its, res, self._worst(), history)
+            raise SolverError(name, its, res, self._worst(), history, self.snes.getLinearSolveIterations())
         return SolveStats(its, self.snes.getLinearSolveIterations(), res, name)
 
     def _worst(self) -> Worst:

@@ -88,3 +88,28 @@ def test_failure_names_where_the_residual_is_largest():
     assert w is not None and np.allclose(w.reference, [1.0, 1.0])
     assert np.allclose(w.current, w.reference + u.x.array.reshape(-1, 2)[dofs[0]])  # where Newton left it
     assert "(1000.0, 1000.0) um" in str(err.value)
+
+
+def test_a_solve_resumed_after_a_probe_is_one_solve():
+    """Newton stopped after a few iterations and resumed from its last iterate ends where one solve ends, in as many
+    iterations, and the solver's own budget is back afterwards. The relaxations' confirming solve relies on it: it
+    probes with PROBE_ITERATIONS and, when |F| is falling, goes on, so a try that converges is not cut short."""
+    from skinfem.hybrid import PROBE_ITERATIONS, _Relaxer
+
+    def start(x):
+        return np.vstack([0.5 * x[0] ** 2, 0.3 * x[1] * x[0]])
+    u, R, J, bcs = _block(start)
+    s = NonlinearSolver(R, J, u, bcs, max_it=25, rtol=1e-14, atol=1e-10)
+    whole = s.solve()
+    solution = u.x.array.copy()
+    assert whole.newton > PROBE_ITERATIONS + 1  # a solve the probe alone cannot finish
+    u.interpolate(start)
+    with pytest.raises(SolverError) as probe:
+        s.solve(max_it=2)
+    assert probe.value.iterations == 2 and s.max_it == 25
+    rest = s.solve()
+    assert probe.value.iterations + rest.newton == whole.newton
+    assert np.allclose(u.x.array, solution, atol=1e-9)
+    u.interpolate(start)
+    done, failed = _Relaxer()._confirm(s, u, 3, 0, "confirmed")
+    assert failed is None and done.newton == 3 + whole.newton and np.allclose(u.x.array, solution, atol=1e-9)
