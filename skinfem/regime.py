@@ -66,7 +66,7 @@ def estimate(scene) -> Regime:
     elif not slow:
         choice, reason = "dynamic", "inertia matters: fast needle or loading time near the skin's periods"
     elif scene.cohesive.enabled:
-        choice, reason = "hybrid", (f"cracks in slow loading: quasi-static steps, and a step quasi-static Newton "
+        choice, reason = "hybrid", ("cracks in slow loading: quasi-static steps, and a step quasi-static Newton "
                                     f"cannot take (crack growth can snap through) crossed by {scene.solver.snap}")
     else:
         choice, reason = "quasi-static", "slow loading: inertia forces are negligible"
