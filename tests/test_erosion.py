@@ -11,23 +11,19 @@ counts the whole released energy as dissipated, the energy balance of its quasi-
 
 from __future__ import annotations
 
-import functools
 import math
 from pathlib import Path
 
-from skinfem.run import run
-from skinfem.scene import load_scene
+from conftest import run_once
 
 SCENE = Path(__file__).resolve().parent.parent / "demos" / "paper.toml"
 COARSE = ['solver.analysis="hybrid"', 'solver.snap="dynamic-relaxation"', "solver.dt_max_s=0.02",
           "solver.dt_initial_s=0.01", "mesh.size_path_mm=0.01", "output.xdmf=false", "output.render=false", "output.plots=false"]
 
 
-@functools.cache
 def _run(erosion: bool, depth: float, criterion: str = "local"):
-    scene = load_scene(SCENE, COARSE + [f"cohesive.enabled={str(erosion).lower()}", f"motion.final_depth_mm={depth}",
-                                        f'cohesive.core_criterion="{criterion}"'])
-    return scene, run(scene, None, log=lambda m: None)
+    return run_once(SCENE, COARSE + [f"cohesive.enabled={str(erosion).lower()}", f"motion.final_depth_mm={depth}",
+                                     f'cohesive.core_criterion="{criterion}"'])
 
 
 def test_intact_until_the_first_cell_erodes():

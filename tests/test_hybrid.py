@@ -15,24 +15,19 @@ either tolerance). Hence 3 % and 2 %, against the snap's 70 % force drop."""
 
 from __future__ import annotations
 
-import functools
 from pathlib import Path
 
 import numpy as np
 import pytest
-
-from skinfem.run import run
-from skinfem.scene import load_scene
+from conftest import run_once
 
 SCENE = Path(__file__).resolve().parent.parent / "demos" / "puncture_plane_strain.toml"
 COMMON = ["output.xdmf=false", "output.render=false", "output.plots=false", "motion.final_depth_mm=0.2",
           "mesh.size_path_mm=0.008"]
 
 
-@functools.cache
 def _run(analysis: str, snap: str = "inertia"):
-    scene = load_scene(SCENE, COMMON + [f'solver.analysis="{analysis}"', f'solver.snap="{snap}"'])
-    return run(scene, None, log=lambda m: None)
+    return run_once(SCENE, COMMON + [f'solver.analysis="{analysis}"', f'solver.snap="{snap}"'])[1]
 
 
 @pytest.mark.parametrize("snap", ["inertia", "relaxation", "dynamic-relaxation"])
