@@ -48,6 +48,8 @@ import ufl
 from mpi4py import MPI
 from petsc4py import PETSc
 
+from .assembly import assemble_vector
+
 #: A Griffith trial whose quadratic estimate of the release (the front's energy plus half the Newton decrement,
 #: when that is >= 0) is below this fraction of its cost is undone without solving. Measured on 89 unscreened trials
 #: (paper's scene, h = 10 um, to 200 um): the estimate was 0.83-7.8 x the release; the rule would skip 22 of them,
@@ -110,10 +112,7 @@ class CoreErosion:
         self._top[top_facets] = True
 
     def _assemble(self, form) -> np.ndarray:
-        with self._vec.localForm() as loc:
-            loc.set(0.0)
-        dolfinx.fem.petsc.assemble_vector(self._vec, form)
-        self._vec.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        assemble_vector(self._vec, form)
         return self._vec.array_r[self._dof[: self.critical.size]]
 
     # -- forms ----------------------------------------------------------------------------------------------------

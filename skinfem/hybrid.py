@@ -23,7 +23,7 @@ import ufl
 from mpi4py import MPI
 
 from .newmark import GeneralizedAlpha
-from .problem import assemble_scalar
+from .assembly import assemble_scalar
 from .quasistatic import QuasiStatic
 from .solver import NonlinearSolver, SolveStats, SolverError
 from .stepping import Stepper

@@ -14,8 +14,8 @@ from __future__ import annotations
 import dolfinx
 import numpy as np
 import ufl
-from mpi4py import MPI
 
+from .assembly import assemble_matrix, assemble_scalar, assemble_vector
 from .solver import NonlinearSolver, SolverError
 from .stepping import Stepper
 
@@ -80,13 +80,13 @@ class GeneralizedAlpha(Stepper):
 
         V = self.u.function_space
         v, da = ufl.TestFunction(V), ufl.TrialFunction(V)
-        M = dolfinx.fem.petsc.assemble_matrix(dolfinx.fem.form(self._mass(da, v)), bcs=self.solver.bcs)
-        M.assemble()
+        mass = dolfinx.fem.form(self._mass(da, v))
+        M = assemble_matrix(dolfinx.fem.petsc.create_matrix(mass), mass, self.solver.bcs)
         f = ufl.derivative(self._energy(self.u_n), self.u_n, v)
         if self._work is not None and (extra := self._work(self.u_n, v)) is not None:
             f = f + extra
-        b = dolfinx.fem.petsc.assemble_vector(dolfinx.fem.form(-f))
-        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        rhs = dolfinx.fem.form(-f)
+        b = assemble_vector(dolfinx.fem.petsc.create_vector(rhs), rhs)
         dolfinx.fem.petsc.set_bc(b, self.solver.bcs, alpha=0.0)
         ksp = PETSc.KSP().create(V.mesh.comm)
         ksp.setOperators(M)
@@ -101,7 +101,7 @@ class GeneralizedAlpha(Stepper):
         """The ``momentum(v)`` form at the last accepted velocity (0 without one)."""
         if self._momentum is None:
             return 0.0
-        return self.u.function_space.mesh.comm.allreduce(dolfinx.fem.assemble_scalar(self._momentum), op=MPI.SUM)
+        return assemble_scalar(self._momentum)
 
     def save(self):
         for s, f in zip(self._saved, (self.u, self.u_n, self.v_n, self.a_n)):
@@ -123,8 +123,7 @@ class GeneralizedAlpha(Stepper):
         stats = self.solver.solve(fallback=self.u_n.x.array)  # if the predictor left the domain, start from u_n
         # The residual holds at the alpha-level; the end-of-step state must be admissible too (det F > 0), or the
         # next step would start outside the domain.
-        comm = self.u.function_space.mesh.comm
-        if not np.isfinite(comm.allreduce(dolfinx.fem.assemble_scalar(self._end_energy), op=MPI.SUM)):
+        if not np.isfinite(assemble_scalar(self._end_energy)):
             raise SolverError("DIVERGED_FUNCTION_DOMAIN (end-of-step state)", stats.newton, float("nan"))
         return stats
 
@@ -138,8 +137,7 @@ class GeneralizedAlpha(Stepper):
         self.u_alpha_out.x.array[:] = (1.0 - self.af) * u + self.af * un
         if self._damp_form is not None:
             self.v_mid.x.array[:] = 0.5 * (vn + v_new)
-            comm = self.u.function_space.mesh.comm
-            self.damping_dissipation += dt * comm.allreduce(dolfinx.fem.assemble_scalar(self._damp_form), op=MPI.SUM)
+            self.damping_dissipation += dt * assemble_scalar(self._damp_form)
         un[:] = u
         vn[:] = v_new
         an[:] = a_new

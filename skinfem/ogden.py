@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numpy as np
 import ufl
 
 #: Switch to the Taylor branch when tr(dev(C_bar)^2) < TAYLOR_TOL * mean^2.
@@ -71,8 +72,13 @@ def split_energy(F, mu: Sequence[float], alpha: Sequence[float], kappa: float):
     Cbar = J ** (-2.0 / 3.0) * C
     coeffs = [2.0 * m / a**2 for m, a in zip(mu, alpha)]
     W_iso = principal_sum(Cbar, alpha, coeffs) - 3.0 * sum(coeffs)
-    U = kappa / 4.0 * (J**2 - 1.0 - 2.0 * ufl.ln(J))
-    return W_iso, U
+    return W_iso, volumetric_energy(F, kappa)
+
+
+def volumetric_energy(F, kappa: float):
+    """U(J) = kappa/4 (J^2 - 1 - 2 ln J) per reference volume (MPa)."""
+    J = ufl.det(F)
+    return kappa / 4.0 * (J**2 - 1.0 - 2.0 * ufl.ln(J))
 
 
 def cauchy_stress(F, mu: Sequence[float], alpha: Sequence[float], kappa: float):
@@ -86,3 +92,82 @@ def cauchy_stress(F, mu: Sequence[float], alpha: Sequence[float], kappa: float):
 def von_mises(sigma):
     s = ufl.dev(sigma)
     return ufl.sqrt(1.5 * ufl.inner(s, s))
+
+
+# -- the same isochoric energy evaluated pointwise (numpy), for the material-point path ------------------------------
+def _divided_power(x, y, p):
+    """(x^p - y^p) / (x - y) for positive x, y, with its limit p x^(p-1) as x -> y (no cancellation)."""
+    t = np.log(x / y)
+    small = np.abs(t) < 1e-10
+    ts = np.where(small, 1.0, t)
+    ratio = np.where(small, p * (1.0 + 0.5 * (p - 1.0) * t), np.expm1(p * ts) / np.expm1(ts))
+    return y ** (p - 1.0) * ratio
+
+
+_PAIRS = ((0, 1), (0, 2), (1, 2))
+
+
+def _expm1_minus_x(y):
+    """exp(y) - 1 - y without cancellation for small y."""
+    small = np.abs(y) < 1e-3
+    series = y * y * (0.5 + y * (1.0 / 6.0 + y * (1.0 / 24.0 + y / 120.0)))
+    return np.where(small, series, np.expm1(y) - y)
+
+
+def isochoric_response(F, mu, alpha):
+    """Isochoric Ogden energy W (MPa), first Piola-Kirchhoff stress P = dW/dF (MPa) and tangent A = d2W/dF dF (MPa)
+    at n points: F (n, 3, 3); mu, alpha (n, m), the m terms of each point's law (a term with mu = 0 is absent).
+
+    Spectral form on C = F^T F = sum c_a N_a N_a, written in the logarithmic isochoric strains
+    l_a = ln c_a - mean_b ln c_b (so that small strains lose no digits): W = sum_i k_i sum_a (exp(e_i l_a) - 1 - e_i l_a),
+    k_i = 2 mu_i/alpha_i^2, e_i = alpha_i/2 (sum_a l_a = 0). S = 2 sum_a W_a N_a N_a; dS/dC from W_ab and the
+    divided differences 2 (W_a - W_b)/(c_a - c_b), taken in closed form so that coincident eigenvalues need no
+    special branch. Returns (W (n,), P (n, 3, 3), A (n, 9, 9)) with A[(i, J), (k, L)] = dP_iJ/dF_kL; NaN where
+    det F <= 0 (outside the energy's domain)."""
+    n = F.shape[0]
+    J = np.linalg.det(F) if n else np.zeros(0)
+    ok = np.isfinite(J) & (J > 0.0)
+    Fs = np.where(ok[:, None, None], F, np.eye(3))
+    H = Fs - np.eye(3)
+    Ht = np.swapaxes(H, 1, 2)
+    delta, N = np.linalg.eigh(H + Ht + Ht @ H)  # eigenpairs of C - I
+    c = 1.0 + delta
+    L = np.log1p(delta)
+    Lm = L.mean(axis=1)
+    ell = L - Lm[:, None]
+    inv_cc = 1.0 / (c[:, :, None] * c[:, None, :])
+    W = np.zeros(n)
+    dW = np.zeros((n, 3))  # W_a = dW/dc_a
+    d2W = np.zeros((n, 3, 3))  # W_ab
+    theta = np.zeros((n, 3))  # 2 (W_a - W_b)/(c_a - c_b) for the pairs _PAIRS
+    for mu_i, a_i in zip(np.asarray(mu, float).T, np.asarray(alpha, float).T):
+        e = a_i / 2.0
+        k = np.where(mu_i == 0.0, 0.0, 2.0 * mu_i / np.where(mu_i == 0.0, 1.0, a_i) ** 2)
+        y = e[:, None] * ell
+        E = np.expm1(y)
+        Em = E.mean(axis=1)
+        ke = (k * e)[:, None]
+        W += k * _expm1_minus_x(y).sum(axis=1)
+        dW += ke * (E - Em[:, None]) / c
+        off = (1.0 + E[:, :, None]) * (np.eye(3) - 1.0 / 3.0) - (E[:, None, :] - Em[:, None, None]) / 3.0
+        d2W += (k * e * e)[:, None, None] * off * inv_cc
+        d2W -= np.eye(3) * (ke * (E - Em[:, None]) / c**2)[:, :, None]
+        scale = np.exp(-e * Lm)
+        for p, (a, b) in enumerate(_PAIRS):
+            dd = scale * _divided_power(c[:, a], c[:, b], e - 1.0) + (1.0 + Em) / (c[:, a] * c[:, b])
+            theta[:, p] += 2.0 * k * e * dd
+    Nt = np.swapaxes(N, 1, 2)
+    S = (N * (2.0 * dW)[:, None, :]) @ Nt
+    P = Fs @ S
+    ft = np.swapaxes(Fs @ N, 1, 2)  # ft[:, a] = F N_a
+    Q = (ft[:, :, :, None] * Nt[:, :, None, :]).reshape(n, 3, 9)  # F (N_a N_a), flattened (i, J)
+    A = 4.0 * (np.swapaxes(Q, 1, 2) @ (d2W @ Q))
+    for p, (a, b) in enumerate(_PAIRS):
+        Hab = (ft[:, a, :, None] * Nt[:, b, None, :] + ft[:, b, :, None] * Nt[:, a, None, :]).reshape(n, 9)
+        A += theta[:, p, None, None] * Hab[:, :, None] * Hab[:, None, :]
+    A = A.reshape(n, 3, 3, 3, 3)
+    for i in range(3):
+        A[:, i, :, i, :] += S
+    bad = ~ok
+    W[bad], P[bad], A[bad] = np.nan, np.nan, np.nan
+    return W, P, A.reshape(n, 9, 9)

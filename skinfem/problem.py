@@ -14,10 +14,12 @@ import ufl
 from mpi4py import MPI
 
 from . import ogden
+from .assembly import assemble_scalar
 from .cohesive import SymmetryCrack
 from .contact import PenaltyContact
 from .erosion import SCREEN, CoreErosion
 from .kinematics import Kinematics
+from .material_points import MaterialPoints
 from .mesh import FACETS, Model, layer_tag
 from .needle import NUMPY, make_needle, signed_distance
 from .viscoelastic import Viscoelasticity, isochoric_pk2
@@ -48,6 +50,8 @@ class Problem:
         self._potential = None  # the potential's form, compiled for the Griffith erosion criterion
         self.deepest_inside = None  # reference position (mm) of the node max_penetration found deepest
         self.visco = Viscoelasticity(self.layers, msh, self.q_dev)
+        self.points = self._material_points() if scene.mesh.ogden_evaluation == "pointwise" else None
+        self.bulk_modulus = self._cellwise([layer.bulk_modulus for layer in self.layers])
         self._t_state = self._t_eval = 0.0  # time (s) of the last accepted state, and of the next evaluation
         # Contact acts on the top surface and on the crack faces as they open; on the crack faces with the
         # cohesive law's nodal rule (dolfinx 0.9 drops one of two integrals over the same facets that use
@@ -85,6 +89,34 @@ class Problem:
                            max(layer.shear_modulus for layer in self.layers), self.q_dev,
                            criterion=self.scene.cohesive.core_criterion)
 
+    def _layer_of_cell(self) -> np.ndarray:
+        """The layer index of every local cell (ghosts included)."""
+        imap = self.model.mesh.topology.index_map(self.model.mesh.topology.dim)
+        layer_of_cell = np.zeros(imap.size_local + imap.num_ghosts, dtype=np.int64)
+        tags = self.model.cell_tags
+        for i in range(len(self.layers)):
+            for tag in (layer_tag(i), layer_tag(i, True)):
+                layer_of_cell[tags.indices[tags.values == tag]] = i
+        return layer_of_cell
+
+    def _cellwise(self, values: list[float]) -> dolfinx.fem.Function:
+        """A cellwise-constant (DG0) field with the value values[i] in layer i."""
+        f = dolfinx.fem.Function(dolfinx.fem.functionspace(self.model.mesh, ("DG", 0)))
+        f.x.array[:] = np.asarray(values)[self._layer_of_cell()]
+        f.x.scatter_forward()  # the owners' values on the ghost cells
+        return f
+
+    def _material_points(self) -> MaterialPoints:
+        return MaterialPoints(self.model.mesh, self._layer_of_cell(), self.layers, self.q_dev)
+
+    def isochoric_energy(self, i: int, F):
+        """Isochoric Ogden energy density (MPa) of layer i at the deformation gradient F: at the material points
+        (:mod:`skinfem.material_points`) or symbolic, as the scene's ``mesh.ogden_evaluation`` says."""
+        if self.points is not None:
+            return self.points.density(F)
+        layer = self.layers[i]
+        return ogden.split_energy(F, layer.mu_MPa, layer.alpha, layer.bulk_modulus)[0]
+
     @property
     def fracture(self) -> bool:
         """Whether the skin can break: crack planes or a consumed core."""
@@ -105,17 +137,24 @@ class Problem:
 
     def elastic_energy(self, w, viscous: bool = False):
         """Strain energy (mJ = N mm) of the displacement expression w with the instantaneous moduli. With
-        ``viscous``, the step's incremental viscoelastic potential instead (see :mod:`skinfem.viscoelastic`)."""
+        ``viscous``, the step's incremental viscoelastic potential instead (see :mod:`skinfem.viscoelastic`).
+
+        The volumetric energy is one integral over the whole mesh with the layers' bulk moduli as a cellwise
+        field: dolfinx 0.9 assembles wrong kernels where one subdomain's integrals mix a quadrature-element
+        coefficient (the material points, the Prony variables) with a second quadrature rule (measured)."""
         F = self.kin.F(w)
-        total = 0
-        for i, layer in enumerate(self.layers):
-            W_iso, U = ogden.split_energy(F, layer.mu_MPa, layer.alpha, layer.bulk_modulus)
+        U = ogden.volumetric_energy(F, self.bulk_modulus)
+        if self.erosion is not None:
+            U = self.erosion.living(U)
+        total = U * self.w * self.dx(metadata={"quadrature_degree": self.q_vol})
+        for i in range(len(self.layers)):
+            W_iso = self.isochoric_energy(i, F)
             prony = self.visco.layers.get(i) if viscous else None
             if prony is not None:
                 W_iso = prony.step_energy(W_iso, F)
             if self.erosion is not None:
-                W_iso, U = self.erosion.living(W_iso), self.erosion.living(U)
-            total += W_iso * self.w * self.layer_dx(i, self.q_dev) + U * self.w * self.layer_dx(i, self.q_vol)
+                W_iso = self.erosion.living(W_iso)
+            total += W_iso * self.w * self.layer_dx(i, self.q_dev)
         return total
 
     def contact_energy(self, w):
@@ -304,9 +343,3 @@ class Problem:
     def stress_points_degree(self) -> int:
         """Quadrature degree of the points where stresses are sampled (the internal variables' with a Prony series)."""
         return self.q_dev if self.visco else 2
-
-
-def assemble_scalar(form) -> float:
-    """Globally summed value of a compiled scalar form."""
-    comm = form.mesh.comm
-    return comm.allreduce(dolfinx.fem.assemble_scalar(form), op=MPI.SUM)

@@ -20,13 +20,14 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from . import events as puncture_events
+from .assembly import assemble_scalar, assemble_vector
 from . import mesh as meshing
 from . import regime as regimes
 from .hybrid import DynamicRelaxation, QuasiStaticWithSnaps, Relaxation
 from .impact import NeedleImpact
 from .newmark import GeneralizedAlpha
 from .output import Fields, History, energy_plot, force_depth_plot
-from .problem import Problem, assemble_scalar
+from .problem import Problem
 from .quasistatic import QuasiStatic
 from .stepping import SteppingError, TimeControl
 
@@ -154,10 +155,7 @@ class Monitor:
 
     def support_reaction(self) -> float:
         """Axial force of the fixed supports on the skin (N); balances the needle force at equilibrium."""
-        with self.f_vec.localForm() as fl:
-            fl.set(0.0)
-        dolfinx.fem.petsc.assemble_vector(self.f_vec, self.f_int)
-        self.f_vec.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        assemble_vector(self.f_vec, self.f_int)
         local = float(self.f_vec.array_r[self.fixed_z].sum())
         return self.p.model.mesh.comm.allreduce(local, op=MPI.SUM)
 

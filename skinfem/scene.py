@@ -306,7 +306,11 @@ class Mesh(_Strict):
     size at the same rate. ``refine`` divides every size (the one refinement knob). ``degree``: Lagrange degree of
     the displacement.
     ``volumetric_integration = "reduced"`` integrates the volumetric energy with a rule of degree 2(k-1) against the
-    isochoric part's 2k (selective reduced integration, against volumetric locking at kappa = 20 mu)."""
+    isochoric part's 2k (selective reduced integration, against volumetric locking at kappa = 20 mu).
+    ``ogden_evaluation``: ``"pointwise"`` computes the isochoric Ogden stress and tangent at the quadrature points
+    by a spectral decomposition and passes them to the forms as data (:mod:`skinfem.material_points`);
+    ``"symbolic"`` lets UFL differentiate the closed-form eigenvalues (the same results to roundoff, except that
+    its tangent is wrong where exactly two principal stretches coincide; costlier kernels)."""
 
     size_path_mm: float = Field(default=0.004, gt=0.0)
     size_far_mm: float = Field(default=0.06, gt=0.0)
@@ -318,6 +322,7 @@ class Mesh(_Strict):
     refine: float = Field(default=1.0, ge=0.125, le=16.0)
     degree: int = Field(default=2, ge=1, le=3)
     volumetric_integration: Literal["reduced", "full"] = "reduced"
+    ogden_evaluation: Literal["pointwise", "symbolic"] = "symbolic"
 
     @property
     def h_path(self) -> float:

@@ -16,6 +16,7 @@ import dolfinx.fem.petsc
 import numpy as np
 from petsc4py import PETSc
 
+from .assembly import assemble_matrix, assemble_vector
 from .compat import snes_set_function_domain_error
 
 _REASONS = {v: k for k, v in vars(PETSc.SNES.ConvergedReason).items() if isinstance(v, int)}
@@ -139,20 +140,15 @@ class NonlinearSolver:
         """b = F(x) with the Dirichlet rows x - g; True (on every rank) if F is not finite somewhere."""
         x.copy(self.u.x.petsc_vec)
         self.u.x.scatter_forward()
-        with b.localForm() as bl:
-            bl.set(0.0)
-        dolfinx.fem.petsc.assemble_vector(b, self.F)
         # No lifting: solve() puts the Dirichlet values into the initial guess and the Newton updates are zero
         # there, so every iterate satisfies them and A (x - g) vanishes on their columns.
-        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        assemble_vector(b, self.F)
         dolfinx.fem.petsc.set_bc(b, self.bcs, x, -1.0)
         bad = not np.all(np.isfinite(b.array_r))
         return bool(self.u.function_space.mesh.comm.allreduce(bad))
 
     def _jacobian(self, snes, x, A, P):
-        A.zeroEntries()
-        dolfinx.fem.petsc.assemble_matrix(A, self.J, bcs=self.bcs)
-        A.assemble()
+        assemble_matrix(A, self.J, self.bcs)
 
     def assemble_jacobian(self) -> PETSc.Mat:
         """The Jacobian at the current ``u`` (identity rows on the Dirichlet dofs), in the solver's own matrix."""

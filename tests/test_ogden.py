@@ -108,3 +108,87 @@ def test_tangent_continuous_across_the_taylor_switch():
     A = [_evaluate(np.diag([1 + f * x, 1, 1 - f * x]), L.mu_MPa, L.alpha, L.bulk_modulus, "tangent")
          for f in (1 - 1e-3, 1 + 1e-3)]
     assert np.abs(A[0] - A[1]).max() < 1e-6 * L.bulk_modulus
+
+
+# -- the pointwise (numpy, spectral) evaluation of the isochoric energy: skinfem.material_points ------------------
+def _pointwise(F: np.ndarray, mu, alpha):
+    W, P, A = ogden.isochoric_response(F[None], np.array([mu]), np.array([alpha]))
+    return W[0], P[0], A[0].reshape(3, 3, 3, 3)
+
+
+def _fd_tangent(F: np.ndarray, mu, alpha, h: float = 1e-6) -> np.ndarray:
+    """dP/dF by central differences of the pointwise P (an oracle independent of the closed-form tangent)."""
+    A = np.zeros((3, 3, 3, 3))
+    for k in range(3):
+        for m in range(3):
+            d = np.zeros((3, 3))
+            d[k, m] = h
+            A[:, :, k, m] = (_pointwise(F + d, mu, alpha)[1] - _pointwise(F - d, mu, alpha)[1]) / (2 * h)
+    return A
+
+
+@pytest.mark.parametrize("law", ["epidermis", "two-term"])
+@pytest.mark.parametrize("stretches", [(1.2, 0.9, 0.85), (0.6, 1.3, 1.3), (1.5, 1.0, 1.0),
+                                       (1.0 + 1e-5, 1.0, 1.0 - 2e-5), (1.0, 1.0, 1.0)])
+def test_pointwise_response_matches_the_closed_form(law, stretches):
+    """The spectral numpy evaluation: its Cauchy stress (with the volumetric part added) equals the closed-form
+    principal stresses, rotated; its tangent equals central differences of its own stress (1e-6), also where
+    stretches coincide."""
+    if law == "two-term":
+        mu, a, k = TWO_TERM["mu"], TWO_TERM["alpha"], TWO_TERM["kappa"]
+    else:
+        mu, a, k = LAYERS[0].mu_MPa, LAYERS[0].alpha, LAYERS[0].bulk_modulus
+    Q, R = _rotation(3), _rotation(4)
+    F = Q @ np.diag(stretches) @ R.T
+    _, P, A = _pointwise(F, mu, a)
+    J = np.linalg.det(F)
+    sigma = P @ F.T / J + k / 2.0 * (J - 1.0 / J) * np.eye(3)
+    exact = Q @ np.diag(principal_cauchy(stretches, mu, a, k)) @ Q.T
+    scale = max(np.abs(exact).max(), sum(abs(m) for m in mu) * 1e-4)
+    assert np.abs(sigma - exact).max() <= 1e-8 * scale
+    fd = _fd_tangent(F, mu, a)
+    assert np.abs(A - fd).max() <= 1e-6 * np.abs(fd).max()
+
+
+def test_pointwise_energy_agrees_with_the_symbolic_one_to_roundoff():
+    """Energy, stress and tangent of the two paths at random deformations (1e-12 of their scale), and the small-
+    strain energy mu |dev eps|^2 kept to 1e-6 at a strain of 1e-10 (no cancellation)."""
+    L = LAYERS[1]
+    mu, a = L.mu_MPa, L.alpha
+    Fv = ufl.variable(_Fc)
+    W_iso = ogden.split_energy(Fv, mu, a, 1.0)[0]
+    P = ufl.diff(W_iso, Fv)
+    exprs = [dolfinx.fem.Expression(e, np.array([[0.25, 0.25, 0.25]])) for e in (W_iso, P, ufl.diff(P, Fv))]
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        F = np.eye(3) + 0.3 * rng.normal(size=(3, 3))
+        _Fc.value[:] = F
+        ref = [e.eval(_mesh, np.array([0], dtype=np.int32)).ravel() for e in exprs]
+        got = [np.ravel(x) for x in _pointwise(F, mu, a)]
+        for r, g in zip(ref, got):
+            assert np.abs(r - g).max() <= 1e-12 * max(np.abs(r).max(), L.shear_modulus)
+    G = 1e-10 * rng.normal(size=(3, 3))
+    e = 0.5 * (G + G.T)
+    dev = e - np.trace(e) / 3.0 * np.eye(3)
+    assert _pointwise(np.eye(3) + G, mu, a)[0] == pytest.approx(L.shear_modulus * np.sum(dev * dev), rel=1e-6)
+
+
+def test_pointwise_response_is_nan_outside_the_domain():
+    """det F <= 0: NaN (reported to SNES as a domain error), not a finite energy of the mirrored state."""
+    W, P, A = ogden.isochoric_response(np.diag([1.0, 1.0, -0.5])[None], np.array([[1.0]]), np.array([[2.0]]))
+    assert np.isnan(W[0]) and np.isnan(P).all() and np.isnan(A).all()
+
+
+def test_symbolic_tangent_is_wrong_where_two_stretches_coincide():
+    """Documents why the pointwise path is the default: at an exactly axisymmetric stretch (l, l, l3) the clamped
+    arccos of the closed form leaves its tangent wrong (its stress is right); the pointwise tangent is not."""
+    L = LAYERS[1]
+    F = np.diag([1.2, 1.2, 0.8])
+    fd = _fd_tangent(F, L.mu_MPa, L.alpha)
+    _Fc.value[:] = F
+    Fv = ufl.variable(_Fc)
+    P = ufl.diff(ogden.split_energy(Fv, L.mu_MPa, L.alpha, 1.0)[0], Fv)
+    A_sym = dolfinx.fem.Expression(ufl.diff(P, Fv), np.array([[0.25, 0.25, 0.25]])).eval(
+        _mesh, np.array([0], dtype=np.int32)).reshape(3, 3, 3, 3)
+    assert np.abs(_pointwise(F, L.mu_MPa, L.alpha)[2] - fd).max() <= 1e-6 * np.abs(fd).max()
+    assert np.abs(A_sym - fd).max() > 0.01 * np.abs(fd).max()  # 2.4 % here

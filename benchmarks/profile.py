@@ -1,0 +1,87 @@
+"""Where a Newton iteration's time goes (not a test): a scene run under PETSc's event log, and the split of its
+wall time into material-point evaluation, residual and Jacobian assembly, factorisation, triangular solves and the
+rest (Python, output, gmsh), per Newton iteration. Runs each named variant of the scene side by side.
+
+    env/run python3 benchmarks/profile.py                  # 2D plane strain and 3D quarter, both Ogden paths
+    env/run python3 benchmarks/profile.py --model quarter --depth 0.04 --set mesh.size_path_mm=0.012
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+from datetime import date
+from pathlib import Path
+
+from mpi4py import MPI
+from petsc4py import PETSc
+
+from skinfem.run import run
+from skinfem.scene import load_scene
+
+COMMON = ["output.render=false", "output.xdmf=false", "output.plots=false"]
+SCENES = {  # model -> (scene file, travel (mm) profiled)
+    "plane-strain": ("demos/puncture_plane_strain.toml", 0.06),
+    "quarter": ("demos/puncture_quarter.toml", 0.04),
+}
+VARIANTS = {
+    "symbolic": ["mesh.ogden_evaluation=symbolic"],
+    "pointwise": ["mesh.ogden_evaluation=pointwise"],
+}
+# PETSc events (and skinfem's own) -> the split's columns
+EVENTS = {
+    "material points": ["skinfem:MaterialPoints"],
+    "residual": ["SNESFunctionEval"],
+    "Jacobian": ["SNESJacobianEval"],
+    "factorisation": ["MatCholFctrSym", "MatCholFctrNum", "MatLUFactorSym", "MatLUFactorNum"],
+    "solves": ["MatSolve"],
+}
+
+
+def _event_time(name: str) -> float:
+    info = PETSc.Log.Event(name).getPerfInfo()
+    return MPI.COMM_WORLD.allreduce(float(info["time"]), op=MPI.MAX)
+
+
+def profile(path: str, depth: float, overrides: list[str]) -> dict:
+    before = {k: sum(_event_time(e) for e in names) for k, names in EVENTS.items()}
+    scene = load_scene(Path(path), [f"motion.final_depth_mm={depth}", *COMMON, *overrides])
+    r = run(scene, None, log=lambda m: None)
+    split = {k: sum(_event_time(e) for e in names) - before[k] for k, names in EVENTS.items()}
+    # the material points are evaluated inside the residual assembly (and after the step, for the reports)
+    split["residual"] = max(split["residual"] - split["material points"], 0.0)
+    split["rest"] = r.wall - sum(split.values())
+    return dict(dofs=r.dofs, steps=r.steps, newton=r.newton, krylov=r.krylov, wall=r.wall,
+                force=max(x["reaction_force_N"] for x in r.rows), split=split)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--model", choices=sorted(SCENES), action="append")
+    ap.add_argument("--depth", type=float, help="needle travel profiled (mm)")
+    ap.add_argument("--set", action="append", default=[], help="scene override, as for skinfem run")
+    ap.add_argument("--variant", choices=sorted(VARIANTS), action="append")
+    args = ap.parse_args()
+    PETSc.Log.begin()
+    lines = [f"# Newton-iteration profile ({date.today()}, {platform.node()}, {MPI.COMM_WORLD.size} rank(s))", "",
+             "| model | variant | DOFs | Newton | wall (s) | s / Newton | " + " | ".join(EVENTS) + " | rest |"
+             " peak force (mN) |", "|" + "---|" * (8 + len(EVENTS))]
+    for model in args.model or list(SCENES):
+        path, depth = SCENES[model]
+        for name in args.variant or list(VARIANTS):
+            p = profile(path, args.depth or depth, [*VARIANTS[name], *args.set])
+            n = max(p["newton"], 1)
+            cols = " | ".join(f"{p['split'][k] / n:.3f}" for k in [*EVENTS, "rest"])
+            lines.append(f"| {model} | {name} | {p['dofs']} | {p['newton']} | {p['wall']:.1f} | {p['wall'] / n:.3f} | "
+                         f"{cols} | {1e3 * p['force']:.4f} |")
+            if MPI.COMM_WORLD.rank == 0:
+                print(lines[-1], flush=True)
+    if MPI.COMM_WORLD.rank == 0:
+        out = Path("benchmarks/output")
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "profile.md").write_text("\n".join(lines) + "\n\nColumns after 'wall': seconds per Newton iteration.\n")
+        print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
