@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numba
 import numpy as np
 import ufl
 
@@ -94,24 +95,154 @@ def von_mises(sigma):
     return ufl.sqrt(1.5 * ufl.inner(s, s))
 
 
-# -- the same isochoric energy evaluated pointwise (numpy), for the material-point path ------------------------------
-def _divided_power(x, y, p):
-    """(x^p - y^p) / (x - y) for positive x, y, with its limit p x^(p-1) as x -> y (no cancellation)."""
-    t = np.log(x / y)
-    small = np.abs(t) < 1e-10
-    ts = np.where(small, 1.0, t)
-    ratio = np.where(small, p * (1.0 + 0.5 * (p - 1.0) * t), np.expm1(p * ts) / np.expm1(ts))
-    return y ** (p - 1.0) * ratio
-
-
+# -- the same isochoric energy evaluated pointwise (a compiled loop over points), for the material-point path --------
 _PAIRS = ((0, 1), (0, 2), (1, 2))
 
 
-def _expm1_minus_x(y):
+@numba.njit(cache=True)
+def _expm1_minus_x(y: float) -> float:
     """exp(y) - 1 - y without cancellation for small y."""
-    small = np.abs(y) < 1e-3
-    series = y * y * (0.5 + y * (1.0 / 6.0 + y * (1.0 / 24.0 + y / 120.0)))
-    return np.where(small, series, np.expm1(y) - y)
+    if abs(y) < 1e-3:
+        return y * y * (0.5 + y * (1.0 / 6.0 + y * (1.0 / 24.0 + y / 120.0)))
+    return math.expm1(y) - y
+
+
+@numba.njit(cache=True)
+def _divided_power(x: float, y: float, t: float, p: float) -> float:
+    """(x^p - y^p) / (x - y) for positive x, y with t = ln(x/y), and its limit p x^(p-1) as x -> y."""
+    if abs(t) < 1e-10:
+        return y ** (p - 1.0) * p * (1.0 + 0.5 * (p - 1.0) * t)
+    return y ** (p - 1.0) * math.expm1(p * t) / math.expm1(t)
+
+
+@numba.njit(cache=True)
+def _symmetric_eigen(M, lam, V) -> None:
+    """Eigenvalues lam and eigenvectors (the columns of V) of the symmetric 3x3 M by cyclic Jacobi rotations
+    (small eigenvalues to full relative accuracy)."""
+    a = M.copy()
+    for i in range(3):
+        for j in range(3):
+            V[i, j] = 1.0 if i == j else 0.0
+    for _ in range(30):
+        off = a[0, 1] ** 2 + a[0, 2] ** 2 + a[1, 2] ** 2
+        diag = a[0, 0] ** 2 + a[1, 1] ** 2 + a[2, 2] ** 2
+        if off <= 1e-36 * diag or off < 1e-300:
+            break
+        for p, q in ((0, 1), (0, 2), (1, 2)):
+            apq = a[p, q]
+            if apq == 0.0:
+                continue
+            theta = (a[q, q] - a[p, p]) / (2.0 * apq)
+            if abs(theta) > 1e150:
+                t = 0.5 / theta
+            else:
+                t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + math.sqrt(theta * theta + 1.0))
+            c = 1.0 / math.sqrt(t * t + 1.0)
+            s = t * c
+            for k in range(3):
+                akp, akq = a[k, p], a[k, q]
+                a[k, p], a[k, q] = c * akp - s * akq, s * akp + c * akq
+            for k in range(3):
+                apk, aqk = a[p, k], a[q, k]
+                a[p, k], a[q, k] = c * apk - s * aqk, s * apk + c * aqk
+            for k in range(3):
+                vkp, vkq = V[k, p], V[k, q]
+                V[k, p], V[k, q] = c * vkp - s * vkq, s * vkp + c * vkq
+    for i in range(3):
+        lam[i] = a[i, i]
+
+
+@numba.njit(cache=True)
+def _response(F, mu, alpha, W, P, A) -> None:
+    n, m = F.shape[0], mu.shape[1]
+    M, N = np.empty((3, 3)), np.empty((3, 3))
+    delta, c, L, ell, E = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    dW, d2W, theta = np.empty(3), np.empty((3, 3)), np.empty(3)
+    S, f = np.empty((3, 3)), np.empty((3, 3))
+    Q, T, H = np.empty((3, 9)), np.empty((3, 9)), np.empty((3, 9))  # F N_a N_a, sum W_ab Q_a, the pairs' tensors
+    for q in range(n):
+        Fq = F[q]
+        J = (Fq[0, 0] * (Fq[1, 1] * Fq[2, 2] - Fq[1, 2] * Fq[2, 1]) - Fq[0, 1] * (Fq[1, 0] * Fq[2, 2] - Fq[1, 2] * Fq[2, 0])
+             + Fq[0, 2] * (Fq[1, 0] * Fq[2, 1] - Fq[1, 1] * Fq[2, 0]))
+        if not (J > 0.0) or not math.isfinite(J):
+            W[q] = np.nan
+            P[q, :, :] = np.nan
+            A[q, :, :] = np.nan
+            continue
+        for i in range(3):  # C - I = H + H^T + H^T H, H = F - I
+            for j in range(3):
+                hh = 0.0
+                for k in range(3):
+                    hh += (Fq[k, i] - (1.0 if k == i else 0.0)) * (Fq[k, j] - (1.0 if k == j else 0.0))
+                M[i, j] = Fq[i, j] + Fq[j, i] - (2.0 if i == j else 0.0) + hh
+        _symmetric_eigen(M, delta, N)
+        for a in range(3):
+            c[a] = 1.0 + delta[a]
+            L[a] = math.log1p(delta[a])
+        Lm = (L[0] + L[1] + L[2]) / 3.0
+        for a in range(3):
+            ell[a] = L[a] - Lm
+        w = 0.0
+        dW[:] = 0.0
+        d2W[:, :] = 0.0
+        theta[:] = 0.0
+        for t in range(m):
+            if mu[q, t] == 0.0:
+                continue
+            e = 0.5 * alpha[q, t]
+            k = 2.0 * mu[q, t] / alpha[q, t] ** 2
+            for a in range(3):
+                E[a] = math.expm1(e * ell[a])
+                w += k * _expm1_minus_x(e * ell[a])
+            Em = (E[0] + E[1] + E[2]) / 3.0
+            for a in range(3):
+                dW[a] += k * e * (E[a] - Em) / c[a]
+                for b in range(3):
+                    off = (1.0 + E[a]) * ((1.0 if a == b else 0.0) - 1.0 / 3.0) - (E[b] - Em) / 3.0
+                    d2W[a, b] += k * e * e * off / (c[a] * c[b])
+                d2W[a, a] -= k * e * (E[a] - Em) / c[a] ** 2
+            scale = math.exp(-e * Lm)
+            for p in range(3):
+                a, b = _PAIRS[p]
+                dd = scale * _divided_power(c[a], c[b], L[a] - L[b], e - 1.0) + (1.0 + Em) / (c[a] * c[b])
+                theta[p] += 2.0 * k * e * dd
+        W[q] = w
+        for i in range(3):
+            for j in range(3):
+                s = 0.0
+                for a in range(3):
+                    s += 2.0 * dW[a] * N[i, a] * N[j, a]
+                S[i, j] = s
+        for i in range(3):
+            for j in range(3):
+                s = 0.0
+                fa = 0.0
+                for k2 in range(3):
+                    s += Fq[i, k2] * S[k2, j]
+                    fa += Fq[i, k2] * N[k2, j]
+                P[q, i, j] = s
+                f[i, j] = fa  # f[:, a] = F N_a
+        for a in range(3):  # Q_a = F N_a N_a and T_b = sum_a W_ab Q_a, flattened (iJ)
+            for i in range(3):
+                for j in range(3):
+                    Q[a, 3 * i + j] = f[i, a] * N[j, a]
+        for b in range(3):
+            for r in range(9):
+                T[b, r] = 4.0 * (d2W[0, b] * Q[0, r] + d2W[1, b] * Q[1, r] + d2W[2, b] * Q[2, r])
+        for p in range(3):
+            a, b = _PAIRS[p]
+            for i in range(3):
+                for j in range(3):
+                    H[p, 3 * i + j] = f[i, a] * N[j, b] + f[i, b] * N[j, a]
+        for r in range(9):
+            i, j = r // 3, r % 3
+            for r2 in range(9):
+                k2, l2 = r2 // 3, r2 % 3
+                s = (T[0, r] * Q[0, r2] + T[1, r] * Q[1, r2] + T[2, r] * Q[2, r2]
+                     + theta[0] * H[0, r] * H[0, r2] + theta[1] * H[1, r] * H[1, r2] + theta[2] * H[2, r] * H[2, r2])
+                if i == k2:
+                    s += S[j, l2]
+                A[q, r, r2] = s
 
 
 def isochoric_response(F, mu, alpha):
@@ -124,50 +255,8 @@ def isochoric_response(F, mu, alpha):
     divided differences 2 (W_a - W_b)/(c_a - c_b), taken in closed form so that coincident eigenvalues need no
     special branch. Returns (W (n,), P (n, 3, 3), A (n, 9, 9)) with A[(i, J), (k, L)] = dP_iJ/dF_kL; NaN where
     det F <= 0 (outside the energy's domain)."""
+    F = np.ascontiguousarray(F, dtype=float).reshape(-1, 3, 3)
     n = F.shape[0]
-    J = np.linalg.det(F) if n else np.zeros(0)
-    ok = np.isfinite(J) & (J > 0.0)
-    Fs = np.where(ok[:, None, None], F, np.eye(3))
-    H = Fs - np.eye(3)
-    Ht = np.swapaxes(H, 1, 2)
-    delta, N = np.linalg.eigh(H + Ht + Ht @ H)  # eigenpairs of C - I
-    c = 1.0 + delta
-    L = np.log1p(delta)
-    Lm = L.mean(axis=1)
-    ell = L - Lm[:, None]
-    inv_cc = 1.0 / (c[:, :, None] * c[:, None, :])
-    W = np.zeros(n)
-    dW = np.zeros((n, 3))  # W_a = dW/dc_a
-    d2W = np.zeros((n, 3, 3))  # W_ab
-    theta = np.zeros((n, 3))  # 2 (W_a - W_b)/(c_a - c_b) for the pairs _PAIRS
-    for mu_i, a_i in zip(np.asarray(mu, float).T, np.asarray(alpha, float).T):
-        e = a_i / 2.0
-        k = np.where(mu_i == 0.0, 0.0, 2.0 * mu_i / np.where(mu_i == 0.0, 1.0, a_i) ** 2)
-        y = e[:, None] * ell
-        E = np.expm1(y)
-        Em = E.mean(axis=1)
-        ke = (k * e)[:, None]
-        W += k * _expm1_minus_x(y).sum(axis=1)
-        dW += ke * (E - Em[:, None]) / c
-        off = (1.0 + E[:, :, None]) * (np.eye(3) - 1.0 / 3.0) - (E[:, None, :] - Em[:, None, None]) / 3.0
-        d2W += (k * e * e)[:, None, None] * off * inv_cc
-        d2W -= np.eye(3) * (ke * (E - Em[:, None]) / c**2)[:, :, None]
-        scale = np.exp(-e * Lm)
-        for p, (a, b) in enumerate(_PAIRS):
-            dd = scale * _divided_power(c[:, a], c[:, b], e - 1.0) + (1.0 + Em) / (c[:, a] * c[:, b])
-            theta[:, p] += 2.0 * k * e * dd
-    Nt = np.swapaxes(N, 1, 2)
-    S = (N * (2.0 * dW)[:, None, :]) @ Nt
-    P = Fs @ S
-    ft = np.swapaxes(Fs @ N, 1, 2)  # ft[:, a] = F N_a
-    Q = (ft[:, :, :, None] * Nt[:, :, None, :]).reshape(n, 3, 9)  # F (N_a N_a), flattened (i, J)
-    A = 4.0 * (np.swapaxes(Q, 1, 2) @ (d2W @ Q))
-    for p, (a, b) in enumerate(_PAIRS):
-        Hab = (ft[:, a, :, None] * Nt[:, b, None, :] + ft[:, b, :, None] * Nt[:, a, None, :]).reshape(n, 9)
-        A += theta[:, p, None, None] * Hab[:, :, None] * Hab[:, None, :]
-    A = A.reshape(n, 3, 3, 3, 3)
-    for i in range(3):
-        A[:, i, :, i, :] += S
-    bad = ~ok
-    W[bad], P[bad], A[bad] = np.nan, np.nan, np.nan
-    return W, P, A.reshape(n, 9, 9)
+    W, P, A = np.empty(n), np.empty((n, 3, 3)), np.empty((n, 9, 9))
+    _response(F, np.ascontiguousarray(mu, dtype=float), np.ascontiguousarray(alpha, dtype=float), W, P, A)
+    return W, P, A

@@ -322,7 +322,7 @@ class Mesh(_Strict):
     refine: float = Field(default=1.0, ge=0.125, le=16.0)
     degree: int = Field(default=2, ge=1, le=3)
     volumetric_integration: Literal["reduced", "full"] = "reduced"
-    ogden_evaluation: Literal["pointwise", "symbolic"] = "symbolic"
+    ogden_evaluation: Literal["pointwise", "symbolic"] = "pointwise"
 
     @property
     def h_path(self) -> float:
