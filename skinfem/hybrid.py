@@ -22,8 +22,8 @@ import numpy as np
 import ufl
 from mpi4py import MPI
 
-from .newmark import GeneralizedAlpha
 from .assembly import assemble_scalar
+from .newmark import GeneralizedAlpha
 from .quasistatic import QuasiStatic
 from .solver import NonlinearSolver, SolveStats, SolverError
 from .stepping import Stepper

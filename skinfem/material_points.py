@@ -3,8 +3,8 @@
 UFL can only differentiate the closed-form (trigonometric) eigenvalues of C_bar, and the second derivative of that
 chain makes the Jacobian kernel several times costlier than a neo-Hookean one. Here the energy W, the first
 Piola-Kirchhoff stress P and the tangent A = dP/dF are computed at every quadrature point by a spectral
-decomposition (:func:`skinfem.ogden.isochoric_response`, numpy, vectorised) and enter the forms as data, through the
-energy's second-order Taylor model about the point of evaluation F_q:
+decomposition (:func:`skinfem.ogden.isochoric_response`, a compiled loop over the points) and enter the forms as
+data, through the energy's second-order Taylor model about the point of evaluation F_q:
 
     W_q + P_q : (F - F_q) + 1/2 (F - F_q) : A_q : (F - F_q).
 

@@ -128,7 +128,7 @@ def _symmetric_eigen(M, lam, V) -> None:
         diag = a[0, 0] ** 2 + a[1, 1] ** 2 + a[2, 2] ** 2
         if off <= 1e-36 * diag or off < 1e-300:
             break
-        for p, q in ((0, 1), (0, 2), (1, 2)):
+        for p, q in _PAIRS:
             apq = a[p, q]
             if apq == 0.0:
                 continue
@@ -162,7 +162,8 @@ def _response(F, mu, alpha, W, P, A) -> None:
     Q, T, H = np.empty((3, 9)), np.empty((3, 9)), np.empty((3, 9))  # F N_a N_a, sum W_ab Q_a, the pairs' tensors
     for q in range(n):
         Fq = F[q]
-        J = (Fq[0, 0] * (Fq[1, 1] * Fq[2, 2] - Fq[1, 2] * Fq[2, 1]) - Fq[0, 1] * (Fq[1, 0] * Fq[2, 2] - Fq[1, 2] * Fq[2, 0])
+        J = (Fq[0, 0] * (Fq[1, 1] * Fq[2, 2] - Fq[1, 2] * Fq[2, 1])
+             - Fq[0, 1] * (Fq[1, 0] * Fq[2, 2] - Fq[1, 2] * Fq[2, 0])
              + Fq[0, 2] * (Fq[1, 0] * Fq[2, 1] - Fq[1, 1] * Fq[2, 0]))
         if not (J > 0.0) or not math.isfinite(J):
             W[q] = np.nan
@@ -250,11 +251,11 @@ def isochoric_response(F, mu, alpha):
     at n points: F (n, 3, 3); mu, alpha (n, m), the m terms of each point's law (a term with mu = 0 is absent).
 
     Spectral form on C = F^T F = sum c_a N_a N_a, written in the logarithmic isochoric strains
-    l_a = ln c_a - mean_b ln c_b (so that small strains lose no digits): W = sum_i k_i sum_a (exp(e_i l_a) - 1 - e_i l_a),
-    k_i = 2 mu_i/alpha_i^2, e_i = alpha_i/2 (sum_a l_a = 0). S = 2 sum_a W_a N_a N_a; dS/dC from W_ab and the
-    divided differences 2 (W_a - W_b)/(c_a - c_b), taken in closed form so that coincident eigenvalues need no
-    special branch. Returns (W (n,), P (n, 3, 3), A (n, 9, 9)) with A[(i, J), (k, L)] = dP_iJ/dF_kL; NaN where
-    det F <= 0 (outside the energy's domain)."""
+    l_a = ln c_a - mean_b ln c_b (so that small strains lose no digits):
+    W = sum_i k_i sum_a (exp(e_i l_a) - 1 - e_i l_a), k_i = 2 mu_i/alpha_i^2, e_i = alpha_i/2 (sum_a l_a = 0).
+    S = 2 sum_a W_a N_a N_a; dS/dC from W_ab and the divided differences 2 (W_a - W_b)/(c_a - c_b), taken in closed
+    form so that coincident eigenvalues need no special branch. Returns (W (n,), P (n, 3, 3), A (n, 9, 9)) with
+    A[(i, J), (k, L)] = dP_iJ/dF_kL; NaN where det F <= 0 (outside the energy's domain)."""
     F = np.ascontiguousarray(F, dtype=float).reshape(-1, 3, 3)
     n = F.shape[0]
     W, P, A = np.empty(n), np.empty((n, 3, 3)), np.empty((n, 9, 9))

@@ -11,7 +11,6 @@ import dolfinx
 import dolfinx.fem.petsc
 import numpy as np
 import ufl
-from mpi4py import MPI
 
 from . import ogden
 from .assembly import assemble_scalar
@@ -50,8 +49,10 @@ class Problem:
         self._potential = None  # the potential's form, compiled for the Griffith erosion criterion
         self.deepest_inside = None  # reference position (mm) of the node max_penetration found deepest
         self.visco = Viscoelasticity(self.layers, msh, self.q_dev)
-        self.points = self._material_points() if scene.mesh.ogden_evaluation == "pointwise" else None
-        self.bulk_modulus = self._cellwise([layer.bulk_modulus for layer in self.layers])
+        self.layer_of_cell = self._layer_of_cell()
+        self.points = (MaterialPoints(msh, self.layer_of_cell, self.layers, self.q_dev)
+                       if scene.mesh.ogden_evaluation == "pointwise" else None)
+        self.bulk_modulus = self._cellwise([layer.bulk_modulus for layer in self.layers])  # kappa (MPa), DG0
         self._t_state = self._t_eval = 0.0  # time (s) of the last accepted state, and of the next evaluation
         # Contact acts on the top surface and on the crack faces as they open; on the crack faces with the
         # cohesive law's nodal rule (dolfinx 0.9 drops one of two integrals over the same facets that use
@@ -102,12 +103,9 @@ class Problem:
     def _cellwise(self, values: list[float]) -> dolfinx.fem.Function:
         """A cellwise-constant (DG0) field with the value values[i] in layer i."""
         f = dolfinx.fem.Function(dolfinx.fem.functionspace(self.model.mesh, ("DG", 0)))
-        f.x.array[:] = np.asarray(values)[self._layer_of_cell()]
+        f.x.array[:] = np.asarray(values)[self.layer_of_cell]
         f.x.scatter_forward()  # the owners' values on the ghost cells
         return f
-
-    def _material_points(self) -> MaterialPoints:
-        return MaterialPoints(self.model.mesh, self._layer_of_cell(), self.layers, self.q_dev)
 
     def isochoric_energy(self, i: int, F):
         """Isochoric Ogden energy density (MPa) of layer i at the deformation gradient F: at the material points

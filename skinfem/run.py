@@ -17,12 +17,11 @@ import dolfinx.fem.petsc
 import numpy as np
 import ufl
 from mpi4py import MPI
-from petsc4py import PETSc
 
 from . import events as puncture_events
-from .assembly import assemble_scalar, assemble_vector
 from . import mesh as meshing
 from . import regime as regimes
+from .assembly import assemble_scalar, assemble_vector
 from .hybrid import DynamicRelaxation, QuasiStaticWithSnaps, Relaxation
 from .impact import NeedleImpact
 from .newmark import GeneralizedAlpha

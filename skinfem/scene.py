@@ -310,7 +310,7 @@ class Mesh(_Strict):
     ``ogden_evaluation``: ``"pointwise"`` computes the isochoric Ogden stress and tangent at the quadrature points
     by a spectral decomposition and passes them to the forms as data (:mod:`skinfem.material_points`);
     ``"symbolic"`` lets UFL differentiate the closed-form eigenvalues (the same results to roundoff, except that
-    its tangent is wrong where exactly two principal stretches coincide; costlier kernels)."""
+    its tangent is wrong where exactly two principal stretches coincide; a Jacobian kernel about twice as costly)."""
 
     size_path_mm: float = Field(default=0.004, gt=0.0)
     size_far_mm: float = Field(default=0.06, gt=0.0)
