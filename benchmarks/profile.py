@@ -24,9 +24,12 @@ SCENES = {  # model -> (scene file, travel (mm) profiled)
     "plane-strain": ("demos/puncture_plane_strain.toml", 0.06),
     "quarter": ("demos/puncture_quarter.toml", 0.04),
 }
-VARIANTS = {
-    "symbolic": ["mesh.ogden_evaluation=symbolic"],
-    "pointwise": ["mesh.ogden_evaluation=pointwise"],
+FRESH = 'solver.factorisation="every-iteration"'
+VARIANTS = {  # the route taken, step by step: the starting point first
+    "symbolic q4": [FRESH, 'mesh.ogden_evaluation="symbolic"', "mesh.quadrature_degree=4"],
+    "pointwise q4": [FRESH, 'mesh.ogden_evaluation="pointwise"', "mesh.quadrature_degree=4"],
+    "pointwise q2": [FRESH, 'mesh.ogden_evaluation="pointwise"', "mesh.quadrature_degree=2"],
+    "q2 reused": ['mesh.ogden_evaluation="pointwise"', "mesh.quadrature_degree=2", 'solver.factorisation="reused"'],
 }
 # PETSc events (and skinfem's own) -> the split's columns
 EVENTS = {
@@ -43,8 +46,14 @@ def _event_time(name: str) -> float:
     return MPI.COMM_WORLD.allreduce(float(info["time"]), op=MPI.MAX)
 
 
+def _event_count(names: list[str]) -> int:
+    return MPI.COMM_WORLD.allreduce(sum(int(PETSc.Log.Event(e).getPerfInfo()["count"]) for e in names), op=MPI.MAX)
+
+
 def profile(path: str, depth: float, overrides: list[str]) -> dict:
     before = {k: sum(_event_time(e) for e in names) for k, names in EVENTS.items()}
+    numeric = ["MatCholFctrNum", "MatLUFactorNum"]
+    factorised = _event_count(numeric)
     scene = load_scene(Path(path), [f"motion.final_depth_mm={depth}", *COMMON, *overrides])
     r = run(scene, None, log=lambda m: None)
     split = {k: sum(_event_time(e) for e in names) - before[k] for k, names in EVENTS.items()}
@@ -52,6 +61,7 @@ def profile(path: str, depth: float, overrides: list[str]) -> dict:
     split["residual"] = max(split["residual"] - split["material points"], 0.0)
     split["rest"] = r.wall - sum(split.values())
     return dict(dofs=r.dofs, steps=r.steps, newton=r.newton, krylov=r.krylov, wall=r.wall,
+                factorisations=_event_count(numeric) - factorised,
                 force=max(x["reaction_force_N"] for x in r.rows), split=split)
 
 
@@ -60,19 +70,20 @@ def main() -> None:
     ap.add_argument("--model", choices=sorted(SCENES), action="append")
     ap.add_argument("--depth", type=float, help="needle travel profiled (mm)")
     ap.add_argument("--set", action="append", default=[], help="scene override, as for skinfem run")
-    ap.add_argument("--variant", choices=sorted(VARIANTS), action="append")
+    ap.add_argument("--variant", choices=list(VARIANTS), action="append")
     args = ap.parse_args()
     PETSc.Log.begin()
     lines = [f"# Newton-iteration profile ({date.today()}, {platform.node()}, {MPI.COMM_WORLD.size} rank(s))", "",
-             "| model | variant | DOFs | Newton | wall (s) | s / Newton | " + " | ".join(EVENTS) + " | rest |"
-             " peak force (mN) |", "|" + "---|" * (8 + len(EVENTS))]
+             "| model | variant | DOFs | steps | Newton | Krylov | factorisations | wall (s) | s / Newton | "
+             + " | ".join(EVENTS) + " | rest | peak force (mN) |", "|" + "---|" * (11 + len(EVENTS))]
     for model in args.model or list(SCENES):
         path, depth = SCENES[model]
         for name in args.variant or list(VARIANTS):
             p = profile(path, args.depth or depth, [*VARIANTS[name], *args.set])
             n = max(p["newton"], 1)
             cols = " | ".join(f"{p['split'][k] / n:.3f}" for k in [*EVENTS, "rest"])
-            lines.append(f"| {model} | {name} | {p['dofs']} | {p['newton']} | {p['wall']:.1f} | {p['wall'] / n:.3f} | "
+            lines.append(f"| {model} | {name} | {p['dofs']} | {p['steps']} | {p['newton']} | {p['krylov']} | "
+                         f"{p['factorisations']} | {p['wall']:.1f} | {p['wall'] / n:.3f} | "
                          f"{cols} | {1e3 * p['force']:.4f} |")
             if MPI.COMM_WORLD.rank == 0:
                 print(lines[-1], flush=True)

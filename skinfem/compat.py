@@ -62,3 +62,18 @@ def snes_set_function_domain_error(snes: PETSc.SNES) -> bool:
         return False
     _LIBPETSC.SNESSetFunctionDomainError(ctypes.c_void_p(snes.handle))
     return True
+
+
+def snes_set_lag_preconditioner(snes: PETSc.SNES, lag: int, persists: bool | None = None) -> None:
+    """``SNESSetLagPreconditioner`` (-2: rebuild at the next Jacobian, then keep it; -1: keep) and, if given,
+    ``SNESSetLagPreconditionerPersists`` (keep it across solves). petsc4py 3.22 wraps neither."""
+    if hasattr(snes, "setLagPreconditioner"):
+        snes.setLagPreconditioner(lag)
+        if persists is not None:
+            snes.setLagPreconditionerPersists(persists)
+        return
+    if _LIBPETSC is None:
+        raise RuntimeError("the PETSc library was not found: solver.factorisation = 'reused' is not available")
+    _LIBPETSC.SNESSetLagPreconditioner(ctypes.c_void_p(snes.handle), ctypes.c_int(lag))
+    if persists is not None:
+        _LIBPETSC.SNESSetLagPreconditionerPersists(ctypes.c_void_p(snes.handle), ctypes.c_int(int(persists)))

@@ -33,7 +33,8 @@ def preflight(scene, force: bool = False) -> cost.Cost:
     """The scene's estimated cost; raises :class:`SceneError` (one line per problem) for PETSc options PETSc
     refuses or no solver reads, and for a cost over the budget unless ``force``."""
     symmetric = scene.contact.friction_coefficient == 0.0
-    problems = check_petsc_options(dict(scene.solver.petsc_options), symmetric)
+    problems = check_petsc_options(dict(scene.solver.petsc_options), symmetric,
+                                   reused=scene.solver.factorisation == "reused")
     if problems:
         raise SceneError("invalid scene:\n" + "\n".join(f"  {p}" for p in problems))
     return cost.check(scene, force)

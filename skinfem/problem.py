@@ -42,9 +42,10 @@ class Problem:
         self.tip = dolfinx.fem.Constant(msh, float(scene.needle.initial_gap_mm))
         self.shape = make_needle(scene.needle)
         self.contact = PenaltyContact(self.shape, model.kind, scene.penalty(), self.tip)
-        self.q_dev = 2 * deg
+        self.q_dev = scene.mesh.quadrature_degree or max(2 * deg - 2, 1)
         reduced = scene.mesh.volumetric_integration == "reduced"
-        self.q_vol = max(2 * deg - 2, 1) if reduced else self.q_dev
+        self.q_vol = min(max(2 * deg - 2, 1), self.q_dev) if reduced else self.q_dev
+        self.q_mass = 2 * deg  # the consistent mass, exact on straight-sided cells
         self.dx = ufl.Measure("dx", domain=msh, subdomain_data=model.cell_tags)
         self.ds = ufl.Measure("ds", domain=msh, subdomain_data=model.facet_tags)
         self.layers = scene.skin.layers
@@ -58,6 +59,8 @@ class Problem:
         self.points = (MaterialPoints(msh, self.layer_of_cell, self.layers, self.q_dev)
                        if scene.mesh.ogden_evaluation == "pointwise" else None)
         self.bulk_modulus = self._cellwise([layer.bulk_modulus for layer in self.layers])  # kappa (MPa), DG0
+        self.shear_modulus = self._cellwise([law.shear_modulus for law in self.laws])  # mu (MPa), DG0
+        self.density = self._cellwise([layer.density_t_per_mm3 for layer in self.layers])  # rho (t/mm^3), DG0
         self._t_state = self._t_eval = 0.0  # time (s) of the last accepted state, and of the next evaluation
         # Contact acts on the top surface and on the crack faces as they open; on the crack faces with the
         # cohesive law's nodal rule (dolfinx 0.9 drops one of two integrals over the same facets that use
@@ -145,22 +148,29 @@ class Problem:
         """Strain energy (mJ = N mm) of the displacement expression w with the instantaneous moduli. With
         ``viscous``, the step's incremental viscoelastic potential instead (see :mod:`skinfem.viscoelastic`).
 
-        The volumetric energy is one integral over the whole mesh with the layers' bulk moduli as a cellwise
-        field: dolfinx 0.9 assembles wrong kernels where one subdomain's integrals mix a quadrature-element
-        coefficient (the material points, the Prony variables) with a second quadrature rule (measured)."""
+        Where the volumetric and isochoric rules are the same (the default), each layer's energy is one integral,
+        so that the Jacobian is one pass over the cells. Otherwise the volumetric energy is one integral over the
+        whole mesh with the layers' bulk moduli as a cellwise field: dolfinx 0.9 assembles wrong kernels where one
+        subdomain's integrals mix a quadrature-element coefficient (the material points, the Prony variables) with
+        a second quadrature rule (measured)."""
         F = self.kin.F(w)
-        U = ogden.volumetric_energy(F, self.bulk_modulus)
-        if self.erosion is not None:
-            U = self.erosion.living(U)
-        total = U * self.w * self.dx(metadata={"quadrature_degree": self.q_vol})
-        for i in range(len(self.layers)):
-            W_iso = self.isochoric_energy(i, F)
+        merged = self.q_vol == self.q_dev
+        total = 0
+        if not merged:
+            U = ogden.volumetric_energy(F, self.bulk_modulus)
+            if self.erosion is not None:
+                U = self.erosion.living(U)
+            total = U * self.w * self.dx(metadata={"quadrature_degree": self.q_vol})
+        for i, layer in enumerate(self.layers):
+            W = self.isochoric_energy(i, F)
             prony = self.visco.layers.get(i) if viscous else None
             if prony is not None:
-                W_iso = prony.step_energy(W_iso, F)
+                W = prony.step_energy(W, F)
+            if merged:
+                W = W + ogden.volumetric_energy(F, layer.bulk_modulus)
             if self.erosion is not None:
-                W_iso = self.erosion.living(W_iso)
-            total += W_iso * self.w * self.layer_dx(i, self.q_dev)
+                W = self.erosion.living(W)
+            total += W * self.w * self.layer_dx(i, self.q_dev)
         return total
 
     def contact_energy(self, w):
@@ -266,13 +276,14 @@ class Problem:
         return False
 
     def mass(self, a, v):
-        """Consistent mass form: integral of rho a.v (t/mm^3 x mm/s^2 x mm = N mm... per unit v)."""
-        return sum(layer.density_t_per_mm3 * ufl.inner(a, v) * self.w * self.layer_dx(i, 2 * self.scene.mesh.degree)
-                   for i, layer in enumerate(self.layers))
+        """Consistent mass form: integral of rho a.v (t/mm^3 x mm/s^2 x mm = N mm... per unit v), one integral over
+        the mesh with a cellwise density (no layer integral mixes its rule with the material points')."""
+        return self.density * ufl.inner(a, v) * self.w * self.dx(metadata={"quadrature_degree": self.q_mass})
 
     def damping(self, v, dv):
         """Rayleigh damping form C(v, dv) = a_M M(v, dv) + b_K K0(v, dv) (N mm/s per unit dv), with K0 the
-        small-strain stiffness of each layer (shear modulus mu, bulk modulus kappa); None if both are zero."""
+        small-strain stiffness of each layer (shear modulus mu, bulk modulus kappa, cellwise); None if both are
+        zero."""
         aM, bK = self.scene.solver.rayleigh_mass_per_s, self.scene.solver.rayleigh_stiffness_s
         if aM == 0.0 and bK == 0.0:
             return None
@@ -280,16 +291,14 @@ class Problem:
         if bK > 0.0:
             I = ufl.Identity(3)
             eps = lambda z: ufl.sym(self.kin.F(z) - I)  # noqa: E731  (3x3, with the hoop strain in axisymmetry)
-            for i, layer in enumerate(self.layers):
-                e = eps(v)
-                sigma = 2.0 * layer.shear_modulus * ufl.dev(e) + layer.bulk_modulus * ufl.tr(e) * I
-                form += bK * ufl.inner(sigma, eps(dv)) * self.w * self.layer_dx(i, 2 * self.scene.mesh.degree - 2 or 1)
+            e = eps(v)
+            sigma = 2.0 * self.shear_modulus * ufl.dev(e) + self.bulk_modulus * ufl.tr(e) * I
+            form += bK * ufl.inner(sigma, eps(dv)) * self.w * self.dx(metadata={"quadrature_degree": self.q_vol})
         return form
 
     def momentum_form(self, v):
         """Axial momentum of the modelled skin (N s) for the velocity field v."""
-        return sum(layer.density_t_per_mm3 * v[self.axis] * self.w * self.layer_dx(i, 2 * self.scene.mesh.degree)
-                   for i, layer in enumerate(self.layers))
+        return self.density * v[self.axis] * self.w * self.dx(metadata={"quadrature_degree": self.q_mass})
 
     def set_time(self, t: float, move_needle: bool = True) -> None:
         """The residual is next evaluated at time t (s): move the needle to its prescribed position (unless it

@@ -463,8 +463,10 @@ class Mesh(_Strict):
     ``tip_zone_radius_mm`` of the axis, from the top surface down to ``tip_zone_depth_mm``, growing back to the path
     size at the same rate. ``refine`` divides every size (the one refinement knob). ``degree``: Lagrange degree of
     the displacement.
-    ``volumetric_integration = "reduced"`` integrates the volumetric energy with a rule of degree 2(k-1) against the
-    isochoric part's 2k (selective reduced integration, against volumetric locking at kappa = 20 mu).
+    ``quadrature_degree``: the rule of the strain energy, the material points and the Prony variables; by default
+    2(k-1) (1 for k = 1), which integrates the small-strain stiffness of straight-sided cells exactly (for P2
+    tetrahedra the 4-point rule of Abaqus' C3D10). ``volumetric_integration = "reduced"`` integrates the volumetric
+    energy with a rule of degree 2(k-1) where the isochoric rule is higher (selective reduced integration).
     ``ogden_evaluation``: ``"pointwise"`` computes the isochoric Ogden stress and tangent at the quadrature points
     by a spectral decomposition and passes them to the forms as data (:mod:`skinfem.material_points`);
     ``"symbolic"`` lets UFL differentiate the closed-form eigenvalues (the same results to roundoff, except that
@@ -492,6 +494,8 @@ class Mesh(_Strict):
     """'reduced' (selective reduced integration of the volumetric energy) or 'full'."""
     ogden_evaluation: Literal["pointwise", "symbolic"] = "pointwise"
     """'pointwise' (stress and tangent at the quadrature points) or 'symbolic' (UFL)."""
+    quadrature_degree: int | None = Field(default=None, ge=1, le=8)
+    """Quadrature degree of the strain energy, the material points and the Prony variables (1-8); default 2(k-1)."""
 
     @property
     def h_path(self) -> float:
@@ -548,6 +552,11 @@ class Solver(_Strict):
     """Relative tolerance on the residual norm."""
     atol: float = Field(default=1e-10, gt=0.0, le=1.0)
     """Absolute tolerance on the residual norm (N)."""
+    factorisation: Literal["reused", "every-iteration"] = "every-iteration"
+    """'reused': the last factorisation preconditions GMRES until a solve needs more than refactor_krylov
+    iterations; 'every-iteration': a direct solve with a new factorisation at every Newton iteration."""
+    refactor_krylov: int = Field(default=10, ge=1, le=50)
+    """Krylov iterations of a linear solve above which the next Jacobian is factorised again (-)."""
     petsc_options: dict[str, str | int | float | bool] = Field(default_factory=dict)
     """PETSc options of the nonlinear solver (names without the dash), checked before meshing."""
 

@@ -224,6 +224,7 @@ def _steppers(scene, problem, analysis: str, say=None):
     if not problem.symmetric:  # friction: Cholesky would read half of a non-symmetric Jacobian
         options.setdefault("pc_type", "lu")
     kw = dict(solver_options=options, rtol=sv.rtol, atol=sv.atol, max_it=sv.max_iterations,
+              refactor_krylov=sv.refactor_krylov if sv.factorisation == "reused" else None,
               work=problem.work, history=problem.update_history)
     if analysis in ("quasi-static", "hybrid"):
         static = QuasiStatic(problem.u, problem.energy, problem.bcs, problem.set_time, load=motion.travel, **kw)

@@ -17,7 +17,7 @@ import numpy as np
 from petsc4py import PETSc
 
 from .assembly import assemble_matrix, assemble_vector
-from .compat import snes_set_function_domain_error
+from .compat import snes_set_function_domain_error, snes_set_lag_preconditioner
 
 _REASONS = {v: k for k, v in vars(PETSc.SNES.ConvergedReason).items() if isinstance(v, int)}
 _counter = itertools.count()
@@ -30,6 +30,17 @@ DEFAULT_OPTIONS = {
     "pc_type": "cholesky",  # the Jacobian is the Hessian of an energy: symmetric
     "pc_factor_mat_solver_type": "mumps",
     "mat_mumps_icntl_14": 200,
+}
+#: With a reused factorisation: GMRES preconditioned (on the right, so that its tolerance is on the true residual)
+#: by the last factorisation; an unconverged linear solve does not end the Newton solve, it forces a new one.
+REUSE_OPTIONS = {
+    "ksp_type": "gmres",
+    "ksp_pc_side": "right",
+    "ksp_rtol": 1e-8,
+    "ksp_atol": 1e-14,
+    "ksp_max_it": 60,
+    "ksp_gmres_restart": 60,
+    "snes_max_linear_solve_fail": 1000,
 }
 
 
@@ -105,8 +116,15 @@ class NonlinearSolver:
 
     def __init__(self, F, J, u: dolfinx.fem.Function, bcs, options: dict | None = None,
                  rtol: float = 1e-9, atol: float = 1e-10, max_it: int = 25, prefix: str | None = None,
-                 form_options: dict | None = None):
+                 form_options: dict | None = None, refactor_krylov: int | None = None):
+        """``refactor_krylov``: None factorises every Jacobian (a direct solve); a number keeps the last
+        factorisation as GMRES's preconditioner until a linear solve needs more Krylov iterations than that (or
+        fails, or a Newton solve fails), and factorises the next Jacobian then."""
         fo = form_options or {}
+        self.refactor_krylov = refactor_krylov
+        self.factorisations = 0  # factorisations done (counted, for the reports)
+        self._factored = False  # a factorisation exists to reuse
+        self._refactor = False  # the next Jacobian is factorised
         self.u, self.bcs = u, list(bcs)
         self.F = dolfinx.fem.form(F, jit_options=fo.get("jit"))
         self.J = dolfinx.fem.form(J, jit_options=fo.get("jit"))
@@ -118,8 +136,8 @@ class NonlinearSolver:
         self.prefix = prefix or f"skinfem{next(_counter)}_"
         self.snes.setOptionsPrefix(self.prefix)
         opts = PETSc.Options()
-        merged = {**DEFAULT_OPTIONS, "snes_rtol": rtol, "snes_atol": atol, "snes_stol": 0.0,
-                  "snes_max_it": max_it, **(options or {})}
+        merged = {**DEFAULT_OPTIONS, **(REUSE_OPTIONS if refactor_krylov is not None else {}),
+                  "snes_rtol": rtol, "snes_atol": atol, "snes_stol": 0.0, "snes_max_it": max_it, **(options or {})}
         for k, v in merged.items():
             opts[self.prefix + k] = v
         if merged.get("pc_type") == "gamg":
@@ -129,6 +147,8 @@ class NonlinearSolver:
         self.snes.setJacobian(self._jacobian, self.A)
         self.snes.setFromOptions()
         self.snes.getKSP().setFromOptions()
+        if refactor_krylov is not None:
+            snes_set_lag_preconditioner(self.snes, -2, persists=True)
         for k in merged:
             opts.delValue(self.prefix + k)
 
@@ -149,6 +169,16 @@ class NonlinearSolver:
 
     def _jacobian(self, snes, x, A, P):
         assemble_matrix(A, self.J, self.bcs)
+        ksp = snes.getKSP()
+        if self.refactor_krylov is None:
+            self.factorisations += 1
+            return
+        stale = (not self._factored or self._refactor or ksp.getConvergedReason() < 0
+                 or ksp.getIterationNumber() > self.refactor_krylov)
+        if stale:  # SNES decides after this callback: -2 is "factorise this Jacobian, then keep it" (lag -1)
+            snes_set_lag_preconditioner(snes, -2)
+            self.factorisations += 1
+        self._factored, self._refactor = True, False
 
     def assemble_jacobian(self) -> PETSc.Mat:
         """The Jacobian at the current ``u`` (identity rows on the Dirichlet dofs), in the solver's own matrix."""
@@ -186,6 +216,7 @@ class NonlinearSolver:
             try:
                 return self._solve()
             except SolverError as err:
+                self._refactor = True  # the retry (here, or the stepper's cut-back step) starts afresh
                 if fallback is None or not err.at_start:
                     raise
                 self.u.x.array[:] = fallback
@@ -227,12 +258,14 @@ class NonlinearSolver:
             obj.destroy()
 
 
-def check_petsc_options(options: dict, symmetric: bool = True) -> list[str]:
+def check_petsc_options(options: dict, symmetric: bool = True, reused: bool = False) -> list[str]:
     """Problems with a scene's PETSc ``options`` (names without the leading dash), found before any mesh is built
     by solving a small SPD system with them under a private prefix: a value PETSc refuses, and a name no PETSc
-    object read (a misspelling). One line per problem, naming the option, its value and PETSc's word."""
+    object read (a misspelling). One line per problem, naming the option, its value and PETSc's word. ``reused``:
+    with the Krylov options of a reused factorisation (:data:`REUSE_OPTIONS`)."""
     prefix = f"skinfemcheck{next(_counter)}_"
-    merged = {**DEFAULT_OPTIONS, **({} if symmetric else {"pc_type": "lu"}), **options}
+    merged = {**DEFAULT_OPTIONS, **(REUSE_OPTIONS if reused else {}), **({} if symmetric else {"pc_type": "lu"}),
+              **options}
     opts = PETSc.Options()
     problems = []
     for k, v in merged.items():
