@@ -21,6 +21,7 @@ from mpi4py import MPI
 
 from . import checkpoint as checkpoints
 from . import events as puncture_events
+from . import linear
 from . import mesh as meshing
 from . import regime as regimes
 from . import summary as summaries
@@ -217,10 +218,11 @@ def time_control(scene) -> TimeControl:
                        easy_iterations=s.easy_iterations, output_times=outs)
 
 
-def _steppers(scene, problem, analysis: str, say=None):
-    """(stepper, skin stepper, displacement where forces balance) for the scene's analysis and drive."""
+def _steppers(scene, problem, analysis: str, say=None, linear_options: dict | None = None):
+    """(stepper, skin stepper, displacement where forces balance) for the scene's analysis and drive;
+    ``linear_options``: the chosen linear solver's PETSc options (:mod:`skinfem.linear`), under the scene's."""
     sv, motion = scene.solver, scene.motion
-    options = dict(sv.petsc_options)
+    options = {**(linear_options or {}), **sv.petsc_options}
     if not problem.symmetric:  # friction: Cholesky would read half of a non-symmetric Jacobian
         options.setdefault("pc_type", "lu")
     kw = dict(solver_options=options, rtol=sv.rtol, atol=sv.atol, max_it=sv.max_iterations,
@@ -288,7 +290,13 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     dofs = problem.V.dofmap.index_map.size_global * problem.V.dofmap.index_map_bs
     motion = scene.motion
     analysis = regime.analysis
-    stepper, skin, w = _steppers(scene, problem, analysis, say)
+    linear_solver = linear.choose(scene.solver.linear_solver, dofs, problem.gdim, problem.symmetric,
+                                  dict(scene.solver.petsc_options))
+    say("skinfem: " + linear_solver.describe().rstrip())
+    if out is not None and not resume:
+        _on_every_rank(comm, lambda: (out / "analysis.txt").write_text(regime.describe() + linear_solver.describe()),
+                       rank0=True)
+    stepper, skin, w = _steppers(scene, problem, analysis, say, linear_solver.options)
     impact = stepper if isinstance(stepper, NeedleImpact) else None
     hybrid = stepper if isinstance(stepper, QuasiStaticWithSnaps) else None
     monitor = Monitor(problem, w)
