@@ -4,7 +4,7 @@
     env/run python3 benchmarks/scaling.py ranks --refine 1.0                  # a run, serial and mpirun -n 2
 
 ``solvers``: the paper's scene on the quarter model, undeformed, the needle where it is half-way through the run
-(the first Newton system of a step: contact, layers), solved by MUMPS Cholesky and by CG with algebraic multigrid
+(the first Newton system of a step: contact, layers), solved by MUMPS Cholesky and by GMRES with algebraic multigrid
 (GAMG, with the rigid-body near-nullspace) to the relative residual 1e-8; wall times of set-up (factorisation, or
 the multigrid hierarchy) and solve, Krylov iterations, the solution's difference from the direct one, and memory
 (MUMPS' own count, and the process's peak resident size). ``ranks``: the indentation to 20 um, serial and on 2
@@ -30,6 +30,7 @@ import ufl
 from mpi4py import MPI
 from petsc4py import PETSc
 
+from skinfem import linear
 from skinfem import mesh as meshing
 from skinfem.assembly import assemble_matrix, assemble_vector
 from skinfem.problem import Problem
@@ -44,8 +45,7 @@ COMMON = ["output.render=false", "output.xdmf=false", "output.plots=false", 'ski
 SOLVERS = {
     "MUMPS Cholesky": dict(ksp_type="preonly", pc_type="cholesky", pc_factor_mat_solver_type="mumps",
                            mat_mumps_icntl_14=200),
-    "CG + GAMG": dict(ksp_type="cg", pc_type="gamg", ksp_rtol=1e-8, ksp_max_it=2000,
-                      pc_gamg_threshold=0.01, mg_levels_ksp_type="chebyshev", mg_levels_pc_type="jacobi"),
+    "GMRES + GAMG": linear.iterative_options(),
 }
 
 
@@ -109,6 +109,9 @@ def solvers(refines: list[float]) -> None:
                 except (AttributeError, PETSc.Error):
                     pass
             diff = (x - direct).norm() / direct.norm() if direct is not None else float("nan")
+            if ksp.getConvergedReason() < 0:
+                diff = float("nan")  # not converged (the reason is printed)
+                print(f"{name} did not converge: reason {ksp.getConvergedReason()}", flush=True)
             rss = comm.allreduce(_peak_rss_GB(), op=MPI.SUM)
             lines.append(f"| {dofs} | {name} | {setup:.2f} | {solve:.2f} | {setup + solve:.2f} | "
                          f"{ksp.getIterationNumber()} | {diff:.1e} | {memory:.2f} | {rss:.2f} |")

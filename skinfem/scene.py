@@ -553,7 +553,7 @@ class Solver(_Strict):
     atol: float = Field(default=1e-10, gt=0.0, le=1.0)
     """Absolute tolerance on the residual norm (N)."""
     linear_solver: Literal["auto", "direct", "iterative"] = "auto"
-    """'auto' (MUMPS below the measured crossover and while it fits in memory, CG + GAMG beyond: skinfem.linear),
+    """'auto' (MUMPS while its factorisation fits in half the free memory, GMRES + GAMG beyond: skinfem.linear),
     'direct' or 'iterative'; PETSc options naming a KSP or PC type win."""
     factorisation: Literal["reused", "every-iteration"] = "every-iteration"
     """'reused': the last factorisation preconditions GMRES until a solve needs more than refactor_krylov

@@ -1,5 +1,5 @@
-"""The linear solver inside Newton (skinfem.linear): the automatic choice follows its stated rules (crossover in 3D,
-memory, the scene's own PETSc options), and the iterative path (CG + GAMG) gives the direct path's forces on a small
+"""The linear solver inside Newton (skinfem.linear): the automatic choice follows its stated rules (memory, the scene's
+own PETSc options), and the iterative path (GMRES + GAMG) gives the direct path's forces on a small
 3D quarter indentation (to the Newton tolerance), with the choice and its reason in analysis.txt."""
 
 from __future__ import annotations
@@ -12,24 +12,18 @@ from skinfem.simulation import run
 
 
 def test_choice_rules():
-    cross = linear.CROSSOVER_DOFS[3]
-    assert cross is not None
-    small = linear.choose("auto", cross // 2, 3, True, {}, free_GB=1e3)
-    big = linear.choose("auto", 2 * cross, 3, True, {}, free_GB=1e3)
-    assert small.name == "MUMPS Cholesky" and big.name == "CG + GAMG" and big.options["ksp_type"] == "cg"
-    assert str(cross) in big.reason and str(2 * cross) in big.reason
-    # a 2D mesh of any size is factorised while it fits ...
-    assert linear.choose("auto", 10 * cross, 2, True, {}, free_GB=1e3).name == "MUMPS Cholesky"
+    # a mesh is factorised while the factorisation fits in half the free memory ...
+    assert linear.choose("auto", 10**6, 2, True, {}, free_GB=1e3).name == "MUMPS Cholesky"
+    assert linear.free_memory_GB() > 0.1  # this machine says what it has free
     # ... and nothing is factorised that would take more than half the free memory
     need = linear.FACTOR_BYTES_PER_DOF[3] * 1000 / 1e9
     tight = linear.choose("auto", 1000, 3, True, {}, free_GB=1.9 * need)
-    assert tight.name == "CG + GAMG" and "GB" in tight.reason
+    assert tight.name == "GMRES + GAMG" and "GB" in tight.reason
     assert linear.choose("auto", 1000, 3, True, {}, free_GB=2.1 * need).name == "MUMPS Cholesky"
     # friction: the non-symmetric variants
     assert linear.choose("direct", 1000, 3, False, {}).options == {"pc_type": "lu"}
-    assert linear.choose("iterative", 1000, 3, False, {}).options["ksp_type"] == "gmres"
     # the scene's own solver options win over any choice
-    own = linear.choose("iterative", 10 * cross, 3, True, {"pc_type": "jacobi"})
+    own = linear.choose("iterative", 10**6, 3, True, {"pc_type": "jacobi"})
     assert own.name == "the scene's PETSc options" and own.options == {}
 
 
@@ -42,7 +36,7 @@ def test_iterative_equals_direct(tmp_path):
     iterative = run(load_scene(None, QUARTER + ['solver.linear_solver="iterative"']), tmp_path / "i",
                     log=lambda m: None)
     assert "linear solver: MUMPS Cholesky: requested" in (tmp_path / "d" / "analysis.txt").read_text()
-    assert "linear solver: CG + GAMG: requested" in (tmp_path / "i" / "analysis.txt").read_text()
+    assert "linear solver: GMRES + GAMG: requested" in (tmp_path / "i" / "analysis.txt").read_text()
     assert iterative.krylov > 3 * iterative.newton  # the Krylov method did the work
     assert len(direct.rows) == len(iterative.rows) > 2
     for a, b in zip(direct.rows, iterative.rows):
