@@ -11,12 +11,15 @@ written to ``analysis.txt``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from .cost import FACTOR_BYTES_PER_DOF
 
 #: The share of the free memory a factorisation may take before the iterative solver is chosen instead.
 MEMORY_SHARE = 0.5
+#: solver.factorisation = "auto" keeps the factorisation across Newton iterations from this many DOFs in 3D, where
+#: a factorisation costs tens of triangular solves (measured: docs/benchmarks.md).
+REUSE_FROM_DOFS_3D = 30_000
 
 
 def iterative_options() -> dict:
@@ -34,9 +37,12 @@ class LinearSolver:
     name: str
     reason: str
     options: dict = field(default_factory=dict)
+    reuse: bool = False  # the factorisation (or multigrid hierarchy) kept across Newton iterations
 
     def describe(self) -> str:
-        return f"linear solver: {self.name}: {self.reason}\n"
+        kept = ("\n  the factorisation is kept as GMRES's preconditioner across Newton iterations (refactorised when "
+                "a solve needs more than solver.refactor_krylov iterations)" if self.reuse else "")
+        return f"linear solver: {self.name}: {self.reason}{kept}\n"
 
 
 def free_memory_GB() -> float | None:
@@ -52,10 +58,17 @@ def free_memory_GB() -> float | None:
 
 
 def choose(requested: str, dofs: int, gdim: int, symmetric: bool, scene_options: dict,
-           free_GB: float | None = None) -> LinearSolver:
+           free_GB: float | None = None, factorisation: str = "every-iteration") -> LinearSolver:
     """The linear solver for a mesh of ``dofs`` DOFs in ``gdim`` dimensions: ``requested`` is the scene's
-    ``solver.linear_solver`` ('auto', 'direct' or 'iterative'); PETSc options of the scene that name a KSP or PC
-    type win over any choice."""
+    ``solver.linear_solver`` ('auto', 'direct' or 'iterative'), ``factorisation`` its ``solver.factorisation``;
+    PETSc options of the scene that name a KSP or PC type win over any choice."""
+    solver = _choose(requested, dofs, gdim, symmetric, scene_options, free_GB)
+    reuse = factorisation == "reused" or (factorisation == "auto" and gdim == 3 and dofs >= REUSE_FROM_DOFS_3D)
+    return replace(solver, reuse=reuse)
+
+
+def _choose(requested: str, dofs: int, gdim: int, symmetric: bool, scene_options: dict,
+            free_GB: float | None) -> LinearSolver:
     direct = LinearSolver(f"MUMPS {'Cholesky' if symmetric else 'LU'}", "", {} if symmetric else {"pc_type": "lu"})
     iterative = LinearSolver("GMRES + GAMG", "", iterative_options())
     if "ksp_type" in scene_options or "pc_type" in scene_options:

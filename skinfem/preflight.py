@@ -34,7 +34,7 @@ def preflight(scene, force: bool = False) -> cost.Cost:
     refuses or no solver reads, and for a cost over the budget unless ``force``."""
     symmetric = scene.contact.friction_coefficient == 0.0
     problems = check_petsc_options(dict(scene.solver.petsc_options), symmetric,
-                                   reused=scene.solver.factorisation == "reused")
+                                   reused=scene.solver.factorisation != "every-iteration")
     if problems:
         raise SceneError("invalid scene:\n" + "\n".join(f"  {p}" for p in problems))
     return cost.check(scene, force)

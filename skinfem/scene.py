@@ -555,9 +555,10 @@ class Solver(_Strict):
     linear_solver: Literal["auto", "direct", "iterative"] = "auto"
     """'auto' (MUMPS while its factorisation fits in half the free memory, GMRES + GAMG beyond: skinfem.linear),
     'direct' or 'iterative'; PETSc options naming a KSP or PC type win."""
-    factorisation: Literal["reused", "every-iteration"] = "every-iteration"
+    factorisation: Literal["auto", "reused", "every-iteration"] = "auto"
     """'reused': the last factorisation preconditions GMRES until a solve needs more than refactor_krylov
-    iterations; 'every-iteration': a direct solve with a new factorisation at every Newton iteration."""
+    iterations; 'every-iteration': a direct solve with a new factorisation at every Newton iteration; 'auto':
+    reused in 3D from 30 000 DOFs, where a factorisation costs many triangular solves (skinfem.linear)."""
     refactor_krylov: int = Field(default=10, ge=1, le=50)
     """Krylov iterations of a linear solve above which the next Jacobian is factorised again (-)."""
     petsc_options: dict[str, str | int | float | bool] = Field(default_factory=dict)

@@ -218,15 +218,15 @@ def time_control(scene) -> TimeControl:
                        easy_iterations=s.easy_iterations, output_times=outs)
 
 
-def _steppers(scene, problem, analysis: str, say=None, linear_options: dict | None = None):
-    """(stepper, skin stepper, displacement where forces balance) for the scene's analysis and drive;
-    ``linear_options``: the chosen linear solver's PETSc options (:mod:`skinfem.linear`), under the scene's."""
+def _steppers(scene, problem, analysis: str, linear_solver: linear.LinearSolver, say=None):
+    """(stepper, skin stepper, displacement where forces balance) for the scene's analysis and drive, with the
+    chosen linear solver (:mod:`skinfem.linear`; its PETSc options under the scene's)."""
     sv, motion = scene.solver, scene.motion
-    options = {**(linear_options or {}), **sv.petsc_options}
+    options = {**linear_solver.options, **sv.petsc_options}
     if not problem.symmetric:  # friction: Cholesky would read half of a non-symmetric Jacobian
         options.setdefault("pc_type", "lu")
     kw = dict(solver_options=options, rtol=sv.rtol, atol=sv.atol, max_it=sv.max_iterations,
-              refactor_krylov=sv.refactor_krylov if sv.factorisation == "reused" else None,
+              refactor_krylov=sv.refactor_krylov if linear_solver.reuse else None,
               work=problem.work, history=problem.update_history)
     if analysis in ("quasi-static", "hybrid"):
         static = QuasiStatic(problem.u, problem.energy, problem.bcs, problem.set_time, load=motion.travel, **kw)
@@ -291,12 +291,12 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     motion = scene.motion
     analysis = regime.analysis
     linear_solver = linear.choose(scene.solver.linear_solver, dofs, problem.gdim, problem.symmetric,
-                                  dict(scene.solver.petsc_options))
+                                  dict(scene.solver.petsc_options), factorisation=scene.solver.factorisation)
     say("skinfem: " + linear_solver.describe().rstrip())
     if out is not None and not resume:
         _on_every_rank(comm, lambda: (out / "analysis.txt").write_text(regime.describe() + linear_solver.describe()),
                        rank0=True)
-    stepper, skin, w = _steppers(scene, problem, analysis, say, linear_solver.options)
+    stepper, skin, w = _steppers(scene, problem, analysis, linear_solver, say)
     impact = stepper if isinstance(stepper, NeedleImpact) else None
     hybrid = stepper if isinstance(stepper, QuasiStaticWithSnaps) else None
     monitor = Monitor(problem, w)

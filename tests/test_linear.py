@@ -22,6 +22,14 @@ def test_choice_rules():
     assert linear.choose("auto", 1000, 3, True, {}, free_GB=2.1 * need).name == "MUMPS Cholesky"
     # friction: the non-symmetric variants
     assert linear.choose("direct", 1000, 3, False, {}).options == {"pc_type": "lu"}
+    # the factorisation is kept across Newton iterations in 3D from REUSE_FROM_DOFS_3D, or when asked
+    n = linear.REUSE_FROM_DOFS_3D
+    assert linear.choose("auto", n, 3, True, {}, free_GB=1e3, factorisation="auto").reuse
+    assert not linear.choose("auto", n - 1, 3, True, {}, free_GB=1e3, factorisation="auto").reuse
+    assert not linear.choose("auto", 100 * n, 2, True, {}, free_GB=1e3, factorisation="auto").reuse
+    assert linear.choose("auto", 10, 2, True, {}, free_GB=1e3, factorisation="reused").reuse
+    assert not linear.choose("auto", 100 * n, 3, True, {}, free_GB=1e3, factorisation="every-iteration").reuse
+    assert "kept as GMRES's preconditioner" in linear.choose("auto", n, 3, True, {}, 1e3, "auto").describe()
     # the scene's own solver options win over any choice
     own = linear.choose("iterative", 10**6, 3, True, {"pc_type": "jacobi"})
     assert own.name == "the scene's PETSc options" and own.options == {}
@@ -31,13 +39,20 @@ QUARTER = ['skin.model="quarter"', "motion.final_depth_mm=0.008", "mesh.size_pat
            "mesh.fine_radius_mm=0.03", "output.render=false", "output.plots=false", "output.xdmf=false"]
 
 
-def test_iterative_equals_direct(tmp_path):
-    direct = run(load_scene(None, QUARTER + ['solver.linear_solver="direct"']), tmp_path / "d", log=lambda m: None)
-    iterative = run(load_scene(None, QUARTER + ['solver.linear_solver="iterative"']), tmp_path / "i",
-                    log=lambda m: None)
-    assert "linear solver: MUMPS Cholesky: requested" in (tmp_path / "d" / "analysis.txt").read_text()
-    assert "linear solver: GMRES + GAMG: requested" in (tmp_path / "i" / "analysis.txt").read_text()
-    assert iterative.krylov > 3 * iterative.newton  # the Krylov method did the work
-    assert len(direct.rows) == len(iterative.rows) > 2
-    for a, b in zip(direct.rows, iterative.rows):
-        assert b["reaction_force_N"] == pytest.approx(a["reaction_force_N"], rel=1e-6, abs=1e-12)
+def test_iterative_and_reused_equal_direct(tmp_path):
+    """GMRES + GAMG, and GMRES preconditioned by a kept factorisation, give the direct solve's forces."""
+    runs = {how: run(load_scene(None, QUARTER + sets), tmp_path / how, log=lambda m: None)
+            for how, sets in (("direct", ['solver.linear_solver="direct"', 'solver.factorisation="every-iteration"']),
+                              ("iterative", ['solver.linear_solver="iterative"']),
+                              ("reused", ['solver.factorisation="reused"']))}
+    assert "linear solver: MUMPS Cholesky: requested" in (tmp_path / "direct" / "analysis.txt").read_text()
+    assert "linear solver: GMRES + GAMG: requested" in (tmp_path / "iterative" / "analysis.txt").read_text()
+    assert "kept as GMRES's preconditioner" in (tmp_path / "reused" / "analysis.txt").read_text()
+    direct = runs["direct"]
+    assert runs["iterative"].krylov > 3 * runs["iterative"].newton  # the Krylov method did the work
+    assert direct.krylov == direct.newton  # one triangular solve per Newton iteration
+    assert runs["reused"].krylov > runs["reused"].newton  # a kept factorisation: more than one
+    for how in ("iterative", "reused"):
+        assert len(direct.rows) == len(runs[how].rows) > 2
+        for a, b in zip(direct.rows, runs[how].rows):
+            assert b["reaction_force_N"] == pytest.approx(a["reaction_force_N"], rel=1e-6, abs=1e-12)
