@@ -50,6 +50,10 @@ def study(model: str, depth_mm: float, refines: list[float], extra: list[str]) -
     return rows
 
 
+def _percent(x: float) -> str:
+    return "—" if math.isnan(x) else f"{x * 100:+.2f} %"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="smaller levels (a few minutes)")
@@ -80,7 +84,7 @@ def main() -> None:
         lines.append(f"| {x['model']} | {x['depth_um']:.0f} | {x['h_um']:.2f} | {x['dofs']} | {x['wall_s']:.1f} | "
                      f"{x['steps']} | {x['newton_per_step']:.1f} | {x['krylov_per_step']:.1f} | "
                      f"{x['peak_force_N'] * 1e3:.4f} | {x['err_vs_finest'] * 100:+.2f} % | "
-                     f"{x['err_vs_extrap'] * 100:+.2f} % | {x['vs_axi'] * 100:+.2f} % |")
+                     f"{_percent(x['err_vs_extrap'])} | {x['vs_axi'] * 100:+.2f} % |")
     text = "\n".join(lines) + "\n"
     print(text)
     out = Path(__file__).resolve().parent / "output"
