@@ -44,6 +44,14 @@ REUSE_OPTIONS = {
 }
 
 
+def reuse_options(options: dict) -> dict:
+    """:data:`REUSE_OPTIONS` under a scene's PETSc ``options``: a scene that names its own Krylov method keeps all of
+    its Krylov settings (CG, for one, takes no right preconditioning)."""
+    if "ksp_type" in options:
+        return {k: v for k, v in REUSE_OPTIONS.items() if not k.startswith("ksp_")}
+    return dict(REUSE_OPTIONS)
+
+
 def rigid_body_modes(V, template: PETSc.Vec) -> PETSc.NullSpace:
     """Orthonormal rigid-body modes of a vector Lagrange space (near-nullspace for algebraic multigrid)."""
     gdim = V.mesh.geometry.dim
@@ -136,7 +144,7 @@ class NonlinearSolver:
         self.prefix = prefix or f"skinfem{next(_counter)}_"
         self.snes.setOptionsPrefix(self.prefix)
         opts = PETSc.Options()
-        merged = {**DEFAULT_OPTIONS, **(REUSE_OPTIONS if refactor_krylov is not None else {}),
+        merged = {**DEFAULT_OPTIONS, **(reuse_options(options or {}) if refactor_krylov is not None else {}),
                   "snes_rtol": rtol, "snes_atol": atol, "snes_stol": 0.0, "snes_max_it": max_it, **(options or {})}
         for k, v in merged.items():
             opts[self.prefix + k] = v
@@ -264,8 +272,8 @@ def check_petsc_options(options: dict, symmetric: bool = True, reused: bool = Fa
     object read (a misspelling). One line per problem, naming the option, its value and PETSc's word. ``reused``:
     with the Krylov options of a reused factorisation (:data:`REUSE_OPTIONS`)."""
     prefix = f"skinfemcheck{next(_counter)}_"
-    merged = {**DEFAULT_OPTIONS, **(REUSE_OPTIONS if reused else {}), **({} if symmetric else {"pc_type": "lu"}),
-              **options}
+    merged = {**DEFAULT_OPTIONS, **(reuse_options(options) if reused else {}),
+              **({} if symmetric else {"pc_type": "lu"}), **options}
     opts = PETSc.Options()
     problems = []
     for k, v in merged.items():
