@@ -35,10 +35,15 @@ def model_to_mesh(model, comm, rank: int, gdim: int, partitioner):
 def _petsc_library():
     import petsc4py
 
+    try:  # the library petsc4py loaded (the same options database), else where PETSc is installed
+        with open("/proc/self/maps") as f:
+            loaded = sorted({line.split()[-1] for line in f if "libpetsc" in line and ".so" in line})
+    except OSError:
+        loaded = []
     cfg = petsc4py.get_config()
     candidates = glob.glob(os.path.join(cfg["PETSC_DIR"], cfg.get("PETSC_ARCH", ""), "lib", "libpetsc*.so*"))
     found = [ctypes.util.find_library("petsc_real") or "", ctypes.util.find_library("petsc") or ""]
-    for path in sorted(candidates) + found:
+    for path in loaded + sorted(candidates) + found:
         if path:
             try:
                 lib = ctypes.CDLL(path)
@@ -77,3 +82,13 @@ def snes_set_lag_preconditioner(snes: PETSc.SNES, lag: int, persists: bool | Non
     _LIBPETSC.SNESSetLagPreconditioner(ctypes.c_void_p(snes.handle), ctypes.c_int(lag))
     if persists is not None:
         _LIBPETSC.SNESSetLagPreconditionerPersists(ctypes.c_void_p(snes.handle), ctypes.c_int(int(persists)))
+
+
+def petsc_option_used(name: str) -> bool | None:
+    """PETSc's ``PetscOptionsUsed`` for the option ``name`` (with its prefix, no dash): whether a PETSc object read
+    it; None where the library cannot be called. petsc4py 3.22 does not wrap it."""
+    if _LIBPETSC is None:
+        return None
+    flag = ctypes.c_int(0)
+    _LIBPETSC.PetscOptionsUsed(None, name.encode(), ctypes.byref(flag))
+    return bool(flag.value)

@@ -20,6 +20,7 @@ MEMORY_SHARE = 0.5
 #: solver.factorisation = "auto" keeps the factorisation across Newton iterations from this many DOFs in 3D, where
 #: a factorisation costs tens of triangular solves (measured: docs/benchmarks.md).
 REUSE_FROM_DOFS_3D = 30_000
+ITERATIVE = "GMRES + GAMG"
 
 
 def iterative_options() -> dict:
@@ -69,20 +70,19 @@ def choose(requested: str, dofs: int, gdim: int, symmetric: bool, scene_options:
 
 def _choose(requested: str, dofs: int, gdim: int, symmetric: bool, scene_options: dict,
             free_GB: float | None) -> LinearSolver:
-    direct = LinearSolver(f"MUMPS {'Cholesky' if symmetric else 'LU'}", "", {} if symmetric else {"pc_type": "lu"})
-    iterative = LinearSolver("GMRES + GAMG", "", iterative_options())
+    direct, direct_options = f"MUMPS {'Cholesky' if symmetric else 'LU'}", ({} if symmetric else {"pc_type": "lu"})
     if "ksp_type" in scene_options or "pc_type" in scene_options:
         return LinearSolver("the scene's PETSc options", "solver.petsc_options names the Krylov method or the "
-                            "preconditioner", direct.options)
+                            "preconditioner", direct_options)
     if requested == "direct":
-        return LinearSolver(direct.name, "requested by the scene", direct.options)
+        return LinearSolver(direct, "requested by the scene", direct_options)
     if requested == "iterative":
-        return LinearSolver(iterative.name, "requested by the scene", iterative.options)
+        return LinearSolver(ITERATIVE, "requested by the scene", iterative_options())
     memory = FACTOR_BYTES_PER_DOF[gdim] * dofs / 1e9
     free = free_memory_GB() if free_GB is None else free_GB
     if free is not None and memory > MEMORY_SHARE * free:
-        return LinearSolver(iterative.name, f"chosen automatically: a factorisation of {dofs} DOFs needs about "
+        return LinearSolver(ITERATIVE, f"chosen automatically: a factorisation of {dofs} DOFs needs about "
                             f"{memory:.3g} GB, more than {MEMORY_SHARE:.0%} of the {free:.3g} GB free",
-                            iterative.options)
-    return LinearSolver(direct.name, f"chosen automatically: {dofs} DOFs, a factorisation of about {memory:.3g} GB"
-                        + (f" of the {free:.3g} GB free" if free is not None else ""), direct.options)
+                            iterative_options())
+    return LinearSolver(direct, f"chosen automatically: {dofs} DOFs, a factorisation of about {memory:.3g} GB"
+                        + (f" of the {free:.3g} GB free" if free is not None else ""), direct_options)

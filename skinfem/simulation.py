@@ -222,9 +222,7 @@ def _steppers(scene, problem, analysis: str, linear_solver: linear.LinearSolver,
     """(stepper, skin stepper, displacement where forces balance) for the scene's analysis and drive, with the
     chosen linear solver (:mod:`skinfem.linear`; its PETSc options under the scene's)."""
     sv, motion = scene.solver, scene.motion
-    options = {**linear_solver.options, **sv.petsc_options}
-    if not problem.symmetric:  # friction: Cholesky would read half of a non-symmetric Jacobian
-        options.setdefault("pc_type", "lu")
+    options = {**linear_solver.options, **sv.petsc_options}  # with friction the choice is LU or GMRES
     kw = dict(solver_options=options, rtol=sv.rtol, atol=sv.atol, max_it=sv.max_iterations,
               refactor_krylov=sv.refactor_krylov if linear_solver.reuse else None,
               work=problem.work, history=problem.update_history)
@@ -294,8 +292,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
                                   dict(scene.solver.petsc_options), factorisation=scene.solver.factorisation)
     say("skinfem: " + linear_solver.describe().rstrip())
     if out is not None and not resume:
-        _on_every_rank(comm, lambda: (out / "analysis.txt").write_text(regime.describe() + linear_solver.describe()),
-                       rank0=True)
+        _on_every_rank(comm, lambda: _append(out / "analysis.txt", linear_solver.describe()), rank0=True)
     stepper, skin, w = _steppers(scene, problem, analysis, linear_solver, say)
     impact = stepper if isinstance(stepper, NeedleImpact) else None
     hybrid = stepper if isinstance(stepper, QuasiStaticWithSnaps) else None
@@ -572,6 +569,11 @@ class _Memory:
 
     def close(self):
         pass
+
+
+def _append(path: Path, text: str) -> None:
+    with open(path, "a") as f:
+        f.write(text)
 
 
 def _animate(frames: Path, gif: Path, say) -> None:

@@ -17,7 +17,7 @@ import numpy as np
 from petsc4py import PETSc
 
 from .assembly import assemble_matrix, assemble_vector
-from .compat import snes_set_function_domain_error, snes_set_lag_preconditioner
+from .compat import petsc_option_used, snes_set_function_domain_error, snes_set_lag_preconditioner
 
 _REASONS = {v: k for k, v in vars(PETSc.SNES.ConvergedReason).items() if isinstance(v, int)}
 _counter = itertools.count()
@@ -130,8 +130,6 @@ class NonlinearSolver:
         fails, or a Newton solve fails), and factorises the next Jacobian then."""
         fo = form_options or {}
         self.refactor_krylov = refactor_krylov
-        self.factorisations = 0  # factorisations done (counted, for the reports)
-        self._factored = False  # a factorisation exists to reuse
         self._refactor = False  # the next Jacobian is factorised
         self.u, self.bcs = u, list(bcs)
         self.F = dolfinx.fem.form(F, jit_options=fo.get("jit"))
@@ -177,16 +175,12 @@ class NonlinearSolver:
 
     def _jacobian(self, snes, x, A, P):
         assemble_matrix(A, self.J, self.bcs)
-        ksp = snes.getKSP()
         if self.refactor_krylov is None:
-            self.factorisations += 1
             return
-        stale = (not self._factored or self._refactor or ksp.getConvergedReason() < 0
-                 or ksp.getIterationNumber() > self.refactor_krylov)
-        if stale:  # SNES decides after this callback: -2 is "factorise this Jacobian, then keep it" (lag -1)
-            snes_set_lag_preconditioner(snes, -2)
-            self.factorisations += 1
-        self._factored, self._refactor = True, False
+        ksp = snes.getKSP()  # its last solve (the first Jacobian is factorised by the lag -2 set at start)
+        if self._refactor or ksp.getConvergedReason() < 0 or ksp.getIterationNumber() > self.refactor_krylov:
+            snes_set_lag_preconditioner(snes, -2)  # SNES decides after this callback: factorise this one, then keep
+        self._refactor = False
 
     def assemble_jacobian(self) -> PETSc.Mat:
         """The Jacobian at the current ``u`` (identity rows on the Dirichlet dofs), in the solver's own matrix."""
@@ -302,10 +296,9 @@ def check_petsc_options(options: dict, symmetric: bool = True, reused: bool = Fa
                         f"{_petsc_error_text(err)})")
     finally:
         PETSc.Sys.popErrorHandler()
-    used = _options_used()
-    if used is not None and not problems:
+    if not problems:
         for k, v in options.items():
-            if not used(prefix + k):
+            if petsc_option_used(prefix + k) is False:
                 problems.append(f"solver.petsc_options.{k} = {v!r}: no PETSc solver object reads this option "
                                 "(misspelt, or it needs another solver type)")
     for k in merged:
@@ -319,22 +312,3 @@ def _petsc_error_text(err) -> str:
     text = {56: "no support for this operation or value", 62: "invalid argument", 63: "argument out of range",
             86: "unknown type"}.get(err.ierr, "see the PETSc manual")
     return text
-
-
-def _options_used():
-    """PETSc's PetscOptionsUsed as a function of an option name (None if the library cannot be found)."""
-    import ctypes
-
-    try:
-        with open("/proc/self/maps") as f:
-            libs = sorted({line.split()[-1] for line in f if "libpetsc" in line and ".so" in line})
-        lib = ctypes.CDLL(libs[0])
-    except (OSError, IndexError):
-        return None
-    flag = ctypes.c_int(0)
-
-    def used(name: str) -> bool:
-        lib.PetscOptionsUsed(None, name.encode(), ctypes.byref(flag))
-        return bool(flag.value)
-
-    return used
