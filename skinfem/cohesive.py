@@ -190,9 +190,11 @@ class SymmetryCrack:
     dn^2). It needs the step length: ``set_step(dt)`` before each solve, as the viscoelastic layers."""
 
     def __init__(self, law: BilinearBK, V, facet_tags, tag: int, axis: int, weight=1.0, name: str = "crack",
-                 viscosity: float = 0.0, layer_laws: list[tuple[float, BilinearBK]] | None = None):
+                 viscosity: float = 0.0, layer_laws: list[tuple[float, BilinearBK]] | None = None,
+                 notch: float = 0.0):
         """``layer_laws``: [(depth of the layer's bottom (mm), its law), ...] from the top down, for a law that
-        changes with the layer; a node on an interface takes the upper layer's law."""
+        changes with the layer; a node on an interface takes the upper layer's law. ``notch`` (mm): the nodes
+        less deep than this start fully failed (a traction-free cut from the surface)."""
         msh = V.mesh
         self.law, self.axis, self.weight, self.tag, self.name = law, axis, weight, tag, name
         self.viscosity = viscosity
@@ -207,8 +209,13 @@ class SymmetryCrack:
         nown = self.Q.dofmap.index_map.size_local
         self.owned = self.nodes < nown
         self._mode_one(layer_laws)
+        cut = self.nodes[-self.z < notch - 1e-12]
+        final = self.mode_nodes.openings[1]
+        self.kappa.x.array[cut] = final[-self.z < notch - 1e-12] if np.ndim(final) else final
+        self.kappa0 = self.kappa.copy() if notch > 0.0 else None  # the notch is cut, not dissipated: not counted
         if viscosity > 0.0:
             self.Dv = dolfinx.fem.Function(self.Q, name="crack_damage_regularised")
+            self.Dv.x.array[cut] = 1.0
             self.diss = dolfinx.fem.Function(self.Q, name="crack_dissipation_N_per_mm")  # per unit crack area
             self.a = dolfinx.fem.Constant(msh, 1.0)  # eta / (eta + dt)
             self._dn_prev = np.zeros(self.nodes.size)
@@ -261,6 +268,8 @@ class SymmetryCrack:
             stored = 0.5 * self.mode.traction(dn, self.kappa, viscous=(self.Dv, 1.0)) * dn
             return 0.5 * self.diss * self.weight * self.ds, 0.5 * stored * self.weight * self.ds
         diss, stored = self.mode.energies(self.kappa, dn)
+        if self.kappa0 is not None:
+            diss = diss - self.mode.energies(self.kappa0, dn)[0]
         return 0.5 * diss * self.weight * self.ds, 0.5 * stored * self.weight * self.ds
 
     def failed_area_form(self):
@@ -328,6 +337,16 @@ class SymmetryCrack:
         damaged = float(-z[D > 0.0].min()) if np.any(D > 0.0) else 0.0
         return (comm.allreduce(intact, op=MPI.MIN), comm.allreduce(failed, op=MPI.MAX),
                 comm.allreduce(damaged, op=MPI.MAX))
+
+    def front_height(self, comm: MPI.Comm, u: dolfinx.fem.Function, path_radius: float = np.inf) -> float:
+        """Current height (mm) of the crack's front on the needle's path: the shallowest node not past the onset of
+        softening, moved by u (-inf: none intact)."""
+        intact = (self.damage() <= 0.0) & (self.r <= path_radius) & self.owned
+        if not np.any(intact):
+            return comm.allreduce(-np.inf, op=MPI.MAX)
+        z = self.z[intact] + u.x.array.reshape(-1, self.gdim)[self.nodes[intact], -1]
+        k = int(np.argmax(self.z[intact]))
+        return comm.allreduce(float(z[k]), op=MPI.MAX)
 
     def reach(self, comm: MPI.Comm) -> float:
         """Largest distance from the needle axis of a damaged node (mm): how far the crack has spread sideways

@@ -23,7 +23,8 @@ UFL = SimpleNamespace(sqrt=ufl.sqrt, where=ufl.conditional, max=ufl.max_value, m
 @dataclass(frozen=True)
 class RoundedCone:
     """Cone with a spherical tip of radius ``tip_radius`` tangent to the flanks; the flanks pass through the base
-    circle of radius ``base_radius`` at ``length`` above the tip (mm)."""
+    circle of radius ``base_radius`` at ``length`` above the tip (mm). ``base_radius == tip_radius``: a cylinder
+    with a hemispherical tip (half-angle 0; in plane strain a parallel-sided blade with a round edge)."""
 
     tip_radius: float
     base_radius: float
@@ -41,8 +42,7 @@ class RoundedCone:
         R, th = self.tip_radius, self.half_angle
         r2 = rho * rho if r2 is None else r2
         sphere = ops.sqrt(r2 + (zeta - R) ** 2) - R
-        apex = R - R / math.sin(th)
-        flank = rho * math.cos(th) - (zeta - apex) * math.sin(th)
+        flank = rho * math.cos(th) - (zeta - R) * math.sin(th) - R  # the tangent plane (line) of the flanks
         in_cap = ops.lt(rho * math.sin(th) + (zeta - R) * math.cos(th), 0.0)
         return ops.where(in_cap, sphere, flank)
 
@@ -59,7 +59,7 @@ class RoundedCone:
         R, th = self.tip_radius, self.half_angle
         if depth <= R * (1.0 - math.sin(th)):
             return math.sqrt(max(0.0, 2.0 * R * depth - depth * depth))
-        return (depth - (R - R / math.sin(th))) * math.tan(th)
+        return (depth - R) * math.tan(th) + R / math.cos(th)
 
 
 @dataclass(frozen=True)

@@ -84,7 +84,8 @@ class Problem:
             cracks.append(SymmetryCrack(law, self.V, self.model.facet_tags, FACETS[name],
                                         axis=0 if name == "crack_x" else 1, weight=self.w, name=name,
                                         viscosity=self.scene.cohesive.viscosity_s,
-                                        layer_laws=self.scene.layer_laws()))
+                                        layer_laws=self.scene.layer_laws(),
+                                        notch=self.scene.cohesive.notch_depth_mm))
         return cracks
 
     def _erosion(self) -> CoreErosion | None:

@@ -313,6 +313,9 @@ class Cohesive(_Strict):
     """Per-layer fracture properties by layer name."""
     core_criterion: Literal["local", "griffith"] = "local"
     """Axisymmetric core: 'local' (energy density) or 'griffith' (energy release)."""
+    notch_depth_mm: float = Field(default=0.0, ge=0.0, le=800.0)
+    """A traction-free cut on the crack plane from the surface down to this depth (mm) at the start, as the notch
+    of a fracture test (0: none). Symmetry-plane cracks only."""
 
 
 class Needle(_Strict):
@@ -326,7 +329,7 @@ class Needle(_Strict):
     tip_radius_mm: float = Field(default=0.020, gt=0.0, le=1.0)
     """Tip radius (mm)."""
     base_radius_mm: float = Field(default=0.100, gt=0.0, le=5.0)
-    """Radius of the needle at length_mm above the tip (mm)."""
+    """Radius of the needle at length_mm above the tip (mm); = tip_radius_mm: a rounded cylinder."""
     length_mm: float = Field(default=0.600, gt=0.0, le=20.0)
     """Needle length (mm)."""
     initial_gap_mm: float = Field(default=0.0, ge=0.0, le=1.0)
@@ -340,9 +343,11 @@ class Needle(_Strict):
 
     @model_validator(mode="after")
     def _geometry(self) -> "Needle":
-        if self.tip_radius_mm >= self.base_radius_mm:
+        cylinder = self.shape == "rounded-cone" and self.tip_radius_mm == self.base_radius_mm
+        if self.tip_radius_mm >= self.base_radius_mm and not cylinder:
             raise ValueError(
-                f"tip_radius_mm = {self.tip_radius_mm} must be < base_radius_mm = {self.base_radius_mm}")
+                f"tip_radius_mm = {self.tip_radius_mm} must be < base_radius_mm = {self.base_radius_mm} (or equal to "
+                f"it for a rounded-cone: a cylinder with a hemispherical tip)")
         if self.shape == "rounded-cone" and self.length_mm <= self.tip_radius_mm * 1.01:
             raise ValueError(f"length_mm = {self.length_mm} must exceed the tip radius {self.tip_radius_mm}")
         own = [k for k in ("youngs_modulus_GPa", "compressive_strength_MPa") if getattr(self, k) is not None]
@@ -658,6 +663,13 @@ class Scene(_Strict):
                     raise ValueError("cohesive.core_criterion = 'griffith' needs solver.snap = 'dynamic-relaxation' "
                                      "or 'relaxation', not 'inertia' (a trial erosion Newton cannot balance is a "
                                      "static snap, crossed by relaxation)")
+            if self.cohesive.notch_depth_mm > 0.0:
+                if axi:
+                    raise ValueError("cohesive.notch_depth_mm acts on a symmetry-plane crack, not on the "
+                                     "axisymmetric model's consumed core")
+                if self.cohesive.notch_depth_mm >= self.cohesive.depth_mm:
+                    raise ValueError(f"cohesive.notch_depth_mm = {self.cohesive.notch_depth_mm} must be < "
+                                     f"cohesive.depth_mm = {self.cohesive.depth_mm}")
             if self.cohesive.planes == 2 and skin.model != "quarter":
                 raise ValueError(f"cohesive.planes = 2 (cross-shaped crack) needs skin.model = 'quarter', "
                                  f"not {skin.model!r}")

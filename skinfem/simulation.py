@@ -172,10 +172,12 @@ class Monitor:
         e["friction_dissipation_mJ"] = self.p.friction.dissipated if self.p.friction is not None else 0.0
         return e
 
-    def crack(self, w) -> dict[str, float]:
+    def crack(self, w, tip_height: float) -> dict[str, float]:
         """Crack extent (mm below the undeformed surface): cracked (past the onset) from the surface down to,
         deepest failed and deepest damaged node, over every crack plane (0 without cracks); farthest damaged node
-        from the axis (mm); crack area (mm^2): the traction-free part."""
+        from the axis (mm); crack area (mm^2): the traction-free part; the crack's lead (mm): how far below the
+        needle tip (at ``tip_height``, mm) the front of its cohesive zone on the path is now (< 0: above the tip,
+        the tip presses on uncracked skin; nan without a symmetry-plane crack)."""
         comm = self.p.model.mesh.comm
         # the crack surface of the whole body: each modelled face is half of its crack plane's (the plane-strain
         # slab and the half model hold a whole crack face: replicas 2; a quarter holds half of each: replicas 4)
@@ -183,7 +185,7 @@ class Monitor:
         if self.hole is not None:  # the hole's surface is the whole crack surface (a body of revolution)
             area += assemble_scalar(self.hole)
         out = dict(crack_area_mm2=area, crack_through_mm=0.0, crack_failed_depth_mm=0.0, crack_damaged_depth_mm=0.0,
-                   crack_damaged_radius_mm=0.0)
+                   crack_damaged_radius_mm=0.0, crack_lead_mm=np.nan)
         tol = 0.1 * self.p.scene.mesh.h_path
         for c in self.p.cracks:
             d = c.depths(comm, self.p.pressed(c, w, tol), path_radius=self.p.scene.needle.tip_radius_mm)
@@ -191,6 +193,8 @@ class Monitor:
             out["crack_failed_depth_mm"] = max(out["crack_failed_depth_mm"], d[1])
             out["crack_damaged_depth_mm"] = max(out["crack_damaged_depth_mm"], d[2])
             out["crack_damaged_radius_mm"] = max(out["crack_damaged_radius_mm"], c.reach(comm))
+            lead = tip_height - c.front_height(comm, w, path_radius=self.p.scene.needle.tip_radius_mm)
+            out["crack_lead_mm"] = float(np.fmax(out["crack_lead_mm"], lead)) if np.isfinite(lead) else np.nan
         if self.p.erosion is not None:  # an eroded cell is a failed one: no softening zone to report apart
             through, deepest, radius = self.p.erosion.depths()
             out.update(crack_through_mm=through, crack_failed_depth_mm=deepest, crack_damaged_depth_mm=deepest,
@@ -303,7 +307,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
                 "tip_below_deformed_surface_mm", "surface_dimple_mm", "tip_layer"]
                + [f"max_von_mises_MPa_{n}" for n in names]
                + ["min_det_F", "crack_area_mm2", "crack_through_mm", "crack_failed_depth_mm", "crack_damaged_depth_mm",
-                  "crack_damaged_radius_mm",
+                  "crack_damaged_radius_mm", "crack_lead_mm",
                   "external_work_mJ", "elastic_energy_mJ", "contact_energy_mJ", "cohesive_stored_mJ",
                   "cohesive_dissipation_mJ", "eroded_energy_mJ", "friction_dissipation_mJ", "kinetic_energy_mJ",
                   "damping_dissipation_mJ",
@@ -374,7 +378,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
         row["tip_layer"] = ("above" if rim - tip_z <= 0 or not np.isfinite(material)
                             else names[min(int(np.searchsorted(bottoms, material)), len(names) - 1)])
         row.update({f"max_von_mises_MPa_{n}": v for n, v in zip(names, vmax)})
-        row.update(min_det_F=jmin, **monitor.crack(w))
+        row.update(min_det_F=jmin, **monitor.crack(w, tip_z))
         loaded = hybrid.loaded_force if hybrid and hybrid.loaded_force is not None else row["reaction_force_N"]
         ext["W"] += 0.5 * (ext["force"] + loaded) * (travel - ext["travel"])
         ext["travel"], ext["force"] = travel, row["reaction_force_N"]

@@ -8,6 +8,7 @@ layers, and the eroding axisymmetric core under the hybrid analysis."""
 from __future__ import annotations
 
 import csv
+import math
 import os
 import shutil
 import signal
@@ -105,6 +106,9 @@ def test_killed_run_resumes_to_the_uninterrupted_history(case, ranks, tmp_path):
             # the energy residual is a difference of the energies: relative to the largest work; a quantity that is
             # zero to roundoff (a crack-line node's distance from the axis, 1e-19 mm) differs with the partition
             ref = scale if key == "energy_residual_mJ" else abs(x)
+            if math.isnan(x):  # a quantity the run does not have (the crack's lead without a crack plane)
+                assert math.isnan(y), (key, x, y)
+                continue
             assert abs(x - y) <= 1e-8 * ref + 1e-15, (key, x, y)
 
 

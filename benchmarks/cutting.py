@@ -1,0 +1,65 @@
+"""Wedge cutting on a homogeneous block: the blade's round edge R against the skin's Gc/(mu R).
+
+Plane strain, a neo-Hookean block (mu = 0.1 MPa), a parallel-sided blade with a round edge (R = 20 um, the
+rounded-cone with base radius = tip radius), a notch of depth R on the symmetry line, the mode I cohesive law with
+the cohesive length 4 mu Gc / Tn^2 held at R (so Tn = 2 mu sqrt(ratio)), no friction, damped implicit dynamics
+(generalized-alpha, rho_inf = 0, Rayleigh mass damping) to cross the snaps. For each Gc/(mu R): the travel and
+force at which the crack leaves the notch, and over the last 40 % of the travel the cut rate, the front's lead, the
+mean force and the energy rates (mJ per mm of travel, per mm of blade). The lead is measured from the blade's
+apex; the wedge estimate (skinfem.cutting) is from where the blade reaches its full thickness, R above the apex.
+
+    env/run python3 benchmarks/cutting.py [--quick] [ratio ...]
+
+``--quick``: the coarse mesh of the test (tests/test_cutting.py). Writes benchmarks/output/cutting.md.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from skinfem.cutting import law_for, measure, wedge_lead
+from skinfem.scene import load_scene
+from skinfem.simulation import run
+
+SCENE = Path(__file__).resolve().parent.parent / "demos" / "wedge_cutting.toml"
+RATIOS = (0.3, 1.0, 3.0, 10.0, 30.0, 80.0)
+QUIET = ["output.render=false", "output.xdmf=false", "output.plots=false"]
+
+
+def overrides(ratio: float, h: float | None = None) -> list[str]:
+    """The scene's cohesive law for Gc/(mu R) = ratio, with the cohesive length 4 mu Gc/Tn^2 = R."""
+    scene = load_scene(SCENE)
+    Gc, Tn = law_for(ratio, scene.skin.layers[0].shear_modulus, scene.needle.tip_radius_mm)
+    out = QUIET + [f"cohesive.normal_toughness_J_per_m2={Gc:.6g}", f"cohesive.normal_strength_MPa={Tn:.6g}"]
+    return out + ([f"mesh.size_path_mm={h}"] if h is not None else [])
+
+
+def main(argv: list[str]) -> None:
+    quick = "--quick" in argv
+    ratios = [float(a) for a in argv if not a.startswith("--")] or list(RATIOS)
+    h = 0.008 if quick else None
+    lines = ["| Gc/(mu R) | Tn/mu | wedge estimate l/R | leaves the notch at (um) | peak force (mN/mm) | "
+             "cut rate | lead / R | (lead + R) / R | steady force (mN/mm) | work | fracture | stored | dynamic | "
+             "residual | regime | steps | wall (s) |", "|" + "---|" * 17]
+    print("\n".join(lines), flush=True)
+    for ratio in ratios:
+        t0 = time.perf_counter()
+        scene = load_scene(SCENE, overrides(ratio, h))
+        result = run(scene, None, log=lambda m: None)
+        R = scene.needle.tip_radius_mm
+        m = measure(result.rows, scene.cohesive.notch_depth_mm, 2.0 * scene.mesh.h_path)
+        line = (f"| {ratio:g} | {2 * ratio**0.5:.3g} | {wedge_lead(ratio):.3g} | {1e3 * m.nucleation_travel:.1f} | "
+                f"{1e3 * m.peak_force:.3g} | {m.cut_rate:.2f} | {m.lead / R:.2f} | {m.lead / R + 1:.2f} | "
+                f"{1e3 * m.force:.3g} | "
+                f"{m.work:.3g} | {m.fracture:.3g} | {m.stored:.3g} | {m.dynamic:.3g} | {m.residual:.2g} | "
+                f"{m.regime} | {len(result.rows)} | {time.perf_counter() - t0:.0f} |")
+        lines.append(line)
+        print(line, flush=True)
+    out = Path(__file__).resolve().parent / "output" / "cutting.md"
+    out.write_text(f"# benchmarks/cutting.py{' --quick' if quick else ''}\n\n" + "\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
