@@ -8,9 +8,11 @@ force at which the crack leaves the notch, and over the last 40 % of the travel 
 mean force and the energy rates (mJ per mm of travel, per mm of blade). The lead is measured from the blade's
 apex; the wedge estimate (skinfem.cutting) is from where the blade reaches its full thickness, R above the apex.
 
-    env/run python3 benchmarks/cutting.py [--quick] [ratio ...]
+    env/run python3 benchmarks/cutting.py [--quick] [ratio ...]     # the sweep (writes output/cutting.md)
+    env/run python3 benchmarks/cutting.py meshes [ratio]            # one ratio on three meshes (cutting_meshes.md)
+    env/run python3 benchmarks/cutting.py friction [ratio]          # friction 0, 0.1, 0.3, 0.5 (cutting_friction.md)
 
-``--quick``: the coarse mesh of the test (tests/test_cutting.py). Writes benchmarks/output/cutting.md.
+``--quick``: the coarse mesh of the test (tests/test_cutting.py).
 """
 
 from __future__ import annotations
@@ -36,7 +38,38 @@ def overrides(ratio: float, h: float | None = None) -> list[str]:
     return out + ([f"mesh.size_path_mm={h}"] if h is not None else [])
 
 
+HEAD = ["| case | leaves the notch at (um) | peak force (mN/mm) | cut rate | lead / R | steady force (mN/mm) | "
+        "friction part (mN/mm) | fracture / work | balance error | regime | steps | wall (s) |", "|" + "---|" * 12]
+
+
+def cases(kind: str, ratio: float) -> None:
+    """One ratio over meshes (size along the path) or friction coefficients."""
+    variants = ([(f"h = {1e3 * h:g} um", [f"mesh.size_path_mm={h}"]) for h in (0.008, 0.0057, 0.004)]
+                if kind == "meshes" else
+                [(f"friction {f:g}", [f"contact.friction_coefficient={f}"]) for f in (0.0, 0.1, 0.3, 0.5)])
+    lines = [f"Gc/(mu R) = {ratio:g}", ""] + HEAD
+    print("\n".join(lines), flush=True)
+    for label, extra in variants:
+        t0 = time.perf_counter()
+        scene = load_scene(SCENE, overrides(ratio) + extra)
+        result = run(scene, None, log=lambda m: None)
+        m = measure(result.rows, scene.cohesive.notch_depth_mm, 2.0 * scene.mesh.h_path)
+        rows = result.rows[next(i for i, r in enumerate(result.rows) if r["needle_travel_mm"] >= m.travel[0]):]
+        fric = sum(r["friction_force_N"] for r in rows) / len(rows)
+        line = (f"| {label} | {1e3 * m.nucleation_travel:.1f} | {1e3 * m.peak_force:.4g} | {m.cut_rate:.3f} | "
+                f"{m.lead / scene.needle.tip_radius_mm:.3f} | {1e3 * m.force:.4g} | {1e3 * fric:.3g} | "
+                f"{m.fracture / m.work:.3f} | {m.balance_error:.1e} | {m.regime} | {len(result.rows)} | "
+                f"{time.perf_counter() - t0:.0f} |")
+        lines.append(line)
+        print(line, flush=True)
+    out = Path(__file__).resolve().parent / "output" / f"cutting_{kind}.md"
+    out.write_text(f"# benchmarks/cutting.py {kind} {ratio:g}\n\n" + "\n".join(lines) + "\n")
+
+
 def main(argv: list[str]) -> None:
+    if argv and argv[0] in ("meshes", "friction"):
+        cases(argv[0], float(argv[1]) if len(argv) > 1 else 0.3)
+        return
     quick = "--quick" in argv
     ratios = [float(a) for a in argv if not a.startswith("--")] or list(RATIOS)
     h = 0.008 if quick else None

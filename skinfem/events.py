@@ -102,10 +102,11 @@ def write(events: list[Event], path: Path) -> None:
                         f"{e.reaction_force_N:.9g}", e.note])
 
 
-def summary(events: list[Event]) -> str:
+def summary(events: list[Event], top: str = "epidermis") -> str:
+    """The events as log lines; ``top`` names the top layer (the one a puncture holes)."""
     names = {e.name for e in events}
     lines = [f"  {e.name:20s} t = {e.time_s:.5g} s, tip depth {e.needle_depth_mm * 1e3:.1f} um, "
              f"force {e.reaction_force_N * 1e3:.4g} mN{'; ' + e.note if e.note else ''}" for e in events]
     if "epidermis_puncture" not in names:
-        lines.append("  the epidermis was not punctured in this run")
+        lines.append(f"  the top layer ({top}) was not punctured in this run")
     return "\n".join(lines)

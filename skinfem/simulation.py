@@ -453,7 +453,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     if problem.fracture and found:  # events.csv and the summary are for runs that can puncture
         if out is not None and comm.rank == 0:
             puncture_events.write(found, out / "events.csv")
-        say("skinfem: events\n" + puncture_events.summary(found))
+        say("skinfem: events\n" + puncture_events.summary(found, names[0]))
     if out is not None and rows and comm.rank == 0 and scene.output.plots:
         force_depth_plot(rows, out / "force_depth.png", scene.title)
         energy_plot(rows, out / "energy.png", scene.title)

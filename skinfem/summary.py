@@ -37,6 +37,7 @@ def summarise(scene, rows: list[dict], events: list, wall_s: float, dofs: int, n
                largest_force_travel_mm=peak["needle_travel_mm"], energy=energy,
                max_stress_MPa={n: max(r[f"max_von_mises_MPa_{n}"] for r in rows) for n in names})
     out["inserted_fraction"] = out["cut_depth_mm"] / scene.needle.length_mm
+    out["top_layer"] = names[0]
     if "insertion_force" in by:
         e = by["insertion_force"]
         out.update(breakthrough_force_N=e.reaction_force_N, breakthrough_travel_mm=e.needle_travel_mm)
@@ -63,7 +64,7 @@ def markdown(s: dict) -> str:
                      f"{1e3 * s['breakthrough_travel_mm']:.1f} um of travel (the largest force before the epidermis "
                      "is holed through).")
     else:
-        lines.append("- The epidermis was not holed through in this run.")
+        lines.append(f"- The top layer ({s['top_layer']}) was not holed through in this run.")
     if "puncture_time_s" in s:
         lines.append(f"- Epidermis punctured at t = {s['puncture_time_s']:.4g} s, {1e3 * s['puncture_travel_mm']:.1f} "
                      "um of travel.")
@@ -99,7 +100,7 @@ def log_block(s: dict) -> str:
     per = " per mm" if s["per_mm"] else ""
     head = (f"breakthrough force {1e3 * s['breakthrough_force_N']:.4g} mN{per} at travel "
             f"{1e3 * s['breakthrough_travel_mm']:.1f} um" if "breakthrough_force_N" in s
-            else "the epidermis was not holed through")
+            else f"the top layer ({s['top_layer']}) was not holed through")
     lines = [f"skinfem: summary: {head}; cut depth {1e3 * s['cut_depth_mm']:.1f} um; tip "
              f"{1e3 * s['tip_depth_mm']:.1f} um below the undeformed surface; largest force "
              f"{1e3 * s['largest_force_N']:.4g} mN{per}"]

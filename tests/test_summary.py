@@ -51,7 +51,7 @@ def test_summary_of_a_run_against_hand_calculations(tmp_path):
     assert failure == pytest.approx(steel.compressive_strength_MPa * math.pi * a * a, rel=1e-3)
     assert m_buckle == pytest.approx(free / force, rel=1e-2) and m_fail == pytest.approx(failure / force, rel=1e-2)
     assert _number(text, r"Largest needle force ([0-9.e+-]+) mN") == pytest.approx(1e3 * force, rel=1e-3)
-    assert "The epidermis was not holed through" in text
+    assert "The top layer (epidermis) was not holed through" in text
 
 
 def test_plane_strain_summary_states_why_no_margins(tmp_path):
