@@ -123,7 +123,7 @@ def von_mises(sigma):
 _PAIRS = ((0, 1), (0, 2), (1, 2))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")  # IEEE results (inf, nan), never a Python exception
 def _expm1_minus_x(y: float) -> float:
     """exp(y) - 1 - y without cancellation for small y."""
     if abs(y) < 1e-3:
@@ -131,7 +131,7 @@ def _expm1_minus_x(y: float) -> float:
     return math.expm1(y) - y
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")  # IEEE results (inf, nan), never a Python exception
 def _divided_power(x: float, y: float, t: float, p: float) -> float:
     """(x^p - y^p) / (x - y) for positive x, y with t = ln(x/y), and its limit p x^(p-1) as x -> y."""
     if abs(t) < 1e-10:
@@ -139,7 +139,7 @@ def _divided_power(x: float, y: float, t: float, p: float) -> float:
     return y ** (p - 1.0) * math.expm1(p * t) / math.expm1(t)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")  # IEEE results (inf, nan), never a Python exception
 def _symmetric_eigen(M, lam, V) -> None:
     """Eigenvalues lam and eigenvectors (the columns of V) of the symmetric 3x3 M by cyclic Jacobi rotations
     (small eigenvalues to full relative accuracy)."""
@@ -176,7 +176,7 @@ def _symmetric_eigen(M, lam, V) -> None:
         lam[i] = a[i, i]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")  # IEEE results (inf, nan), never a Python exception
 def _response(F, mu, alpha, W, P, A) -> None:
     n, m = F.shape[0], mu.shape[1]
     M, N = np.empty((3, 3)), np.empty((3, 3))

@@ -179,6 +179,15 @@ def test_pointwise_response_is_nan_outside_the_domain():
     assert np.isnan(W[0]) and np.isnan(P).all() and np.isnan(A).all()
 
 
+def test_pointwise_response_of_an_unrepresentable_stretch_is_nan_not_an_exception():
+    """det F = 1 but C's smallest eigenvalue underflows to 0 (a cell crushed flat): the compiled loop must give
+    non-finite values, which the solver treats as outside the domain, not raise (a ZeroDivisionError inside the
+    SNES residual ended a deep run with an internal error)."""
+    F = np.diag([1e-170, 1e85, 1e85]).reshape(1, 3, 3)
+    W, P, A = ogden.isochoric_response(F, np.array([[0.1]]), np.array([[3.0]]))
+    assert not (np.isfinite(W).all() and np.isfinite(P).all() and np.isfinite(A).all())
+
+
 def test_symbolic_tangent_is_wrong_where_two_stretches_coincide():
     """Documents why the pointwise path is the default: at an exactly axisymmetric stretch (l, l, l3) the clamped
     arccos of the closed form leaves its tangent wrong (its stress is right); the pointwise tangent is not."""
