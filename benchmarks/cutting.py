@@ -5,8 +5,9 @@ rounded-cone with base radius = tip radius), a notch of depth R on the symmetry 
 the cohesive length 4 mu Gc / Tn^2 held at R (so Tn = 2 mu sqrt(ratio)), no friction, damped implicit dynamics
 (generalized-alpha, rho_inf = 0, Rayleigh mass damping) to cross the snaps. For each Gc/(mu R): the travel and
 force at which the crack leaves the notch, and over the last 40 % of the travel the cut rate, the front's lead, the
-mean force and the energy rates (mJ per mm of travel, per mm of blade). The lead is measured from the blade's
-apex; the wedge estimate (skinfem.cutting) is from where the blade reaches its full thickness, R above the apex.
+mean force and the energy rates (mJ per mm of travel and per mm of blade, printed as mN/mm). The lead is measured
+from the blade's apex; the wedge estimate (skinfem.cutting) from where the blade reaches its full thickness, R above
+the apex.
 
     env/run python3 benchmarks/cutting.py [--quick] [ratio ...]     # the sweep (writes output/cutting.md)
     env/run python3 benchmarks/cutting.py meshes [ratio]            # one ratio on three meshes (cutting_meshes.md)
@@ -74,8 +75,8 @@ def main(argv: list[str]) -> None:
     ratios = [float(a) for a in argv if not a.startswith("--")] or list(RATIOS)
     h = 0.008 if quick else None
     lines = ["| Gc/(mu R) | Tn/mu | wedge estimate l/R | leaves the notch at (um) | peak force (mN/mm) | "
-             "cut rate | lead / R | (lead + R) / R | steady force (mN/mm) | work | fracture | stored | dynamic | "
-             "residual | regime | steps | wall (s) |", "|" + "---|" * 17]
+             "cut rate | lead / R | (lead + R) / R | steady force (mN/mm) | rates (mN/mm): work | fracture | stored | "
+             "dynamic | residual | regime | steps | wall (s) |", "|" + "---|" * 17]
     print("\n".join(lines), flush=True)
     for ratio in ratios:
         t0 = time.perf_counter()
@@ -86,7 +87,8 @@ def main(argv: list[str]) -> None:
         line = (f"| {ratio:g} | {2 * ratio**0.5:.3g} | {wedge_lead(ratio):.3g} | {1e3 * m.nucleation_travel:.1f} | "
                 f"{1e3 * m.peak_force:.3g} | {m.cut_rate:.2f} | {m.lead / R:.2f} | {m.lead / R + 1:.2f} | "
                 f"{1e3 * m.force:.3g} | "
-                f"{m.work:.3g} | {m.fracture:.3g} | {m.stored:.3g} | {m.dynamic:.3g} | {m.residual:.2g} | "
+                f"{1e3 * m.work:.3g} | {1e3 * m.fracture:.3g} | {1e3 * m.stored:.3g} | {1e3 * m.dynamic:.3g} | "
+                f"{1e3 * m.residual:.2g} | "
                 f"{m.regime} | {len(result.rows)} | {time.perf_counter() - t0:.0f} |")
         lines.append(line)
         print(line, flush=True)

@@ -336,7 +336,8 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
         ext.update(state["ext"])
         totals.update(state["totals"])
         rows, fields_kept = json.loads(state["rows"]), int(state["fields_written"])
-        start = dict(t0=float(state["loop"]["t"]), dt0=float(state["loop"]["dt"]), n0=int(state["loop"]["n"]))
+        start = dict(t0=float(state["loop"]["t"]), dt0=float(state["loop"]["dt"]), n0=int(state["loop"]["n"]),
+                     hold0=int(state["loop"].get("hold", 0)))
         say(f"skinfem: resuming {out} from its checkpoint at step {start['n0']}, t = {start['t0']:.6g} s")
     history = History(out / "history.csv", columns, comm, rows) if out is not None else _Memory(columns)
     fields = Fields(out / "fields.xdmf", problem, fields_kept) if (out is not None and scene.output.xdmf) else None
@@ -352,7 +353,8 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
                                                           and time.perf_counter() - clock["last"] >= wall)
         if out is None or not comm.allreduce(due, op=MPI.LOR):
             return
-        state = {"loop": {"t": info.time, "dt": info.dt_next, "n": info.step}, "stepper": stepper.state(),
+        state = {"loop": {"t": info.time, "dt": info.dt_next, "n": info.step, "hold": info.hold_next},
+                 "stepper": stepper.state(),
                  "problem": problem.state(), "ext": dict(ext), "totals": dict(totals),
                  "rows": json.dumps(history.rows), "fields_written": fields.count if fields is not None else 0}
         _on_every_rank(comm, lambda: checkpoints.write(Path(out) / "checkpoint", comm, info.step, info.time, state,

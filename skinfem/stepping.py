@@ -2,7 +2,9 @@
 
 A step that fails (SNES diverges, or a non-finite state) is restored and retried with half the time step, and the
 run goes on with the step that worked; after an easy step (few Newton iterations, not counting those that re-balance
-the body at the step's load after an erosion) the step grows by 1.5x. Output
+the body at the step's load after an erosion) the step grows by 1.5x, but after a cut-back only once ``calm`` easy
+steps in a row have passed (through a snap, growing at once fails every other step, each failure a whole Newton
+budget). Output
 times are hit exactly. Below ``dt_min`` the run stops with :class:`SteppingError`; everything accepted before stays
 written. ``on_step(info)`` may return a reason (str) to end the run early (e.g. the needle left the skin).
 """
@@ -35,6 +37,7 @@ class StepInfo:
     wall: float
     output: bool
     dt_next: float = 0.0  # the step the next one will try (s): with ``step`` and ``time``, where a resumed run starts
+    hold_next: int = 0  # easy steps still needed before the step may grow (after a cut-back)
 
 
 @dataclass
@@ -47,6 +50,7 @@ class TimeControl:
     easy_iterations: int = 5
     grow: float = 1.5
     cut: float = 0.5
+    calm: int = 3
     output_times: list[float] = field(default_factory=list)
 
 
@@ -78,10 +82,10 @@ class Stepper(ABC):
     def load_state(self, state: dict) -> None: ...
 
     def run(self, control: TimeControl, on_step=None, t0: float = 0.0, dt0: float | None = None,
-            n0: int = 0) -> list[StepInfo]:
-        """Step from t0 (s) to ``control.end``; a resumed run passes the step to try first (``dt0``) and the number
-        of steps already taken (``n0``)."""
-        t, n = t0, n0
+            n0: int = 0, hold0: int = 0) -> list[StepInfo]:
+        """Step from t0 (s) to ``control.end``; a resumed run passes the step to try first (``dt0``), the number
+        of steps already taken (``n0``) and the easy steps still needed before growth (``hold0``)."""
+        t, n, hold = t0, n0, hold0
         dt = min(control.dt_initial, control.dt_max) if dt0 is None else dt0
         self.stop_reason = ""
         outputs = sorted(x for x in control.output_times if t0 < x <= control.end + 1e-14 * control.end)
@@ -115,12 +119,17 @@ class Stepper(ABC):
             self.accept(t_new, step)
             n += 1
             is_out = not outputs or any(abs(t_new - x) <= eps for x in outputs) or t_new >= control.end - eps
-            if stats.newton - stats.settle_newton <= control.easy_iterations and cutbacks == 0:
+            easy = stats.newton - stats.settle_newton <= control.easy_iterations and cutbacks == 0
+            if cutbacks:
+                hold = control.calm
+            elif easy and hold > 0:
+                hold -= 1
+            if easy and hold == 0:
                 dt = min(step * control.grow, control.dt_max)
-            else:  # a hard or cut-back step: go on with the step that worked
+            else:  # a hard or cut-back step, or too soon after one: go on with the step that worked
                 dt = min(step, control.dt_max)
             info = StepInfo(n, t_new, step, stats.newton, stats.krylov, cutbacks, time.perf_counter() - start, is_out,
-                            dt)
+                            dt, hold)
             infos.append(info)
             t = t_new
             if on_step is not None and (reason := on_step(info)):

@@ -56,6 +56,20 @@ def test_cutback_retry_grow_and_output_times():
     assert sum(i.output for i in infos) == 2
 
 
+def test_after_a_cutback_the_step_waits_for_calm_steps_before_growing():
+    """Through a long hard stretch (steps above max_dt fail), growing at once after each cut-back fails every other
+    step; waiting for 3 easy steps fails about half as often (one failure per four steps, not per two)."""
+    failures = {}
+    for calm in (0, 3):
+        toy = Toy(max_dt=0.03)
+        infos = toy.run(TimeControl(end=1.0, dt_initial=0.02, dt_min=1e-4, dt_max=0.2, calm=calm))
+        assert infos[-1].time == pytest.approx(1.0)
+        failures[calm] = len(toy.trials) - len(infos)
+        held = [i for i in infos if i.cutbacks]
+        assert all(i.hold_next == calm for i in held)
+    assert failures[3] < 0.65 * failures[0]
+
+
 def test_gives_up_below_dt_min_with_the_last_good_time():
     toy = Toy(max_dt=1e-6, fail_after=0.3)
     with pytest.raises(SteppingError) as err:
@@ -66,7 +80,7 @@ def test_gives_up_below_dt_min_with_the_last_good_time():
 
 def test_failed_run_keeps_readable_history(tmp_path):
     """A run whose Newton budget is too small stops with RunError naming where and why; history.csv is intact."""
-    scene = load_scene(None, ["motion.final_depth_mm=0.03", "solver.max_iterations=3", "solver.max_cutbacks=2",
+    scene = load_scene(None, ["motion.final_depth_mm=0.03", "solver.max_iterations=3", "solver.max_cutbacks=0",
                               "output.render=false", "output.plots=false"])
     with pytest.raises(RunError) as err:
         run(scene, tmp_path, log=lambda m: None)
