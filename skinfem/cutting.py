@@ -46,8 +46,8 @@ class Cutting:
 
     ``nucleation_travel``: needle travel when the front first left the notch (by more than ``tolerance``; nan: never);
     ``peak_force``: the largest force before that (or over the run); over the steady window (the last ``window``
-    of the travel): ``cut_rate`` (front advance / travel), ``lead`` (mean front depth below the tip's apex),
-    ``force`` (mean), ``area_rate`` (new traction-free crack area per unit travel, mm), and the energy rates:
+    of the travel): ``cut_rate`` (front advance / travel, a fitted slope), ``lead`` (mean front depth below the tip's apex),
+    ``force`` (mean), ``area_rate`` (new traction-free crack area per unit travel, mm, a fitted slope), and the energy rates:
     ``work``, ``fracture`` (cohesive dissipation), ``stored`` (elastic, contact and cohesive stored), ``dynamic``
     (kinetic energy and the damping's dissipation), ``friction``, ``residual``."""
 
@@ -99,6 +99,12 @@ def measure(rows: list[dict], notch: float, tolerance: float, window: float = 0.
     def rate(*keys: str) -> float:
         return sum(float(b[key]) - float(a[key]) for key in keys) / d
 
+    def slope(values: np.ndarray) -> float:
+        """Least-squares slope against travel over the window: a count that grows a node at a time (the front, the
+        failed area) averaged over its steps, not read at the window's two ends."""
+        return float(np.polyfit(travel[k:], values[k:], 1)[0]) if travel.size - k > 2 else float("nan")
+
+    area = np.array([r["crack_area_mm2"] for r in rows])
     lead = np.array([r["crack_lead_mm"] for r in rows[k:]], dtype=float)
     seg = travel[k:]
     mean_force = float(np.trapezoid(force[k:], seg) / d) if seg.size > 1 else float(force[-1])
@@ -107,8 +113,8 @@ def measure(rows: list[dict], notch: float, tolerance: float, window: float = 0.
     dynamic = rate("kinetic_energy_mJ", "damping_dissipation_mJ", "relaxed_kinetic_mJ")
     friction = rate("friction_dissipation_mJ")
     return Cutting(nucleation_travel=nucleation, peak_force=peak, travel=(float(travel[k]), float(travel[-1])),
-                   cut_rate=(float(front[-1]) - float(front[k])) / d,
+                   cut_rate=slope(front),
                    lead=float(np.nanmean(lead)) if np.isfinite(lead).any() else float("nan"), force=mean_force,
-                   area_rate=rate("crack_area_mm2"),
+                   area_rate=slope(area),
                    work=work, fracture=fracture, stored=stored, dynamic=dynamic, friction=friction,
                    residual=work - fracture - stored - dynamic - friction)

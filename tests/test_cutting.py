@@ -46,7 +46,7 @@ def test_a_tough_block_is_carried():
 
 
 def test_a_brittle_block_is_cut_ahead_of_the_blade_in_steady_state():
-    scene, result, m = _cut(0.3, 0.17)
+    scene, result, m = _cut(0.3, 0.2)
     R = scene.needle.tip_radius_mm
     assert m.regime == "cuts"
     assert m.cut_rate == pytest.approx(1.0, abs=0.1)
@@ -56,7 +56,8 @@ def test_a_brittle_block_is_cut_ahead_of_the_blade_in_steady_state():
     tough = _cut(30.0, 0.12)[2]
     assert m.force < 0.2 * tough.force
     # energy: the work per unit travel goes into the crack and the stored energy (the audit's residual), and the
-    # crack takes Gc per unit of new area (to 5 %: the failed area grows a node's share of an element at a time)
+    # crack takes Gc per unit of new area (to 5 %: the failed area grows a node's share of an element at a time; its
+    # rate is a slope fitted over the window)
     assert m.balance_error < 0.02
     Gc = scene.cohesive_law().Gn
     assert m.fracture == pytest.approx(Gc * m.area_rate, rel=0.05)

@@ -25,7 +25,8 @@ def run_or_stop(overrides):
 
 
 def finite(rows) -> bool:
-    return all(math.isfinite(v) for r in rows for v in r.values() if isinstance(v, float))
+    """Every number of every row finite (the crack's lead is NaN by definition where there is no crack plane)."""
+    return all(math.isfinite(v) for r in rows for k, v in r.items() if isinstance(v, float) and k != "crack_lead_mm")
 
 
 def test_impact_10_m_per_s_default_mesh():
