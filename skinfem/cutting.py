@@ -46,10 +46,10 @@ class Cutting:
 
     ``nucleation_travel``: needle travel when the front first left the notch (by more than ``tolerance``; nan: never);
     ``peak_force``: the largest force before that (or over the run); over the steady window (the last ``window``
-    of the travel): ``cut_rate`` (front advance / travel, a fitted slope), ``lead`` (mean front depth below the tip's apex),
-    ``force`` (mean), ``area_rate`` (new traction-free crack area per unit travel, mm, a fitted slope), and the energy rates:
-    ``work``, ``fracture`` (cohesive dissipation), ``stored`` (elastic, contact and cohesive stored), ``dynamic``
-    (kinetic energy and the damping's dissipation), ``friction``, ``residual``."""
+    of the travel): ``cut_rate`` (front advance / travel, a fitted slope), ``lead`` (mean front depth below the
+    tip's apex), ``force`` (mean), ``area_rate`` (new traction-free crack area per unit travel, mm, a fitted slope),
+    and the energy rates: ``work``, ``fracture`` (cohesive dissipation), ``stored`` (elastic, contact and cohesive
+    stored), ``dynamic`` (kinetic energy and the damping's dissipation), ``friction``, ``residual``."""
 
     nucleation_travel: float
     peak_force: float
