@@ -209,9 +209,10 @@ class SymmetryCrack:
         nown = self.Q.dofmap.index_map.size_local
         self.owned = self.nodes < nown
         self._mode_one(layer_laws)
-        cut = self.nodes[-self.z < notch - 1e-12]
-        final = self.mode_nodes.openings[1]
-        self.kappa.x.array[cut] = final[-self.z < notch - 1e-12] if np.ndim(final) else final
+        notched = -self.z < notch - 1e-12
+        cut = self.nodes[notched]
+        final = self.mode_nodes.openings[1]  # a number, or one per node where the law changes with the layer
+        self.kappa.x.array[cut] = final[notched] if np.ndim(final) else final
         self.kappa0 = self.kappa.copy() if notch > 0.0 else None  # the notch is cut, not dissipated: not counted
         if viscosity > 0.0:
             self.Dv = dolfinx.fem.Function(self.Q, name="crack_damage_regularised")

@@ -194,7 +194,8 @@ class Monitor:
             out["crack_damaged_depth_mm"] = max(out["crack_damaged_depth_mm"], d[2])
             out["crack_damaged_radius_mm"] = max(out["crack_damaged_radius_mm"], c.reach(comm))
             lead = tip_height - c.front_height(comm, w, path_radius=self.p.scene.needle.tip_radius_mm)
-            out["crack_lead_mm"] = float(np.fmax(out["crack_lead_mm"], lead)) if np.isfinite(lead) else np.nan
+            if np.isfinite(lead):  # not if this plane's path has no intact node left
+                out["crack_lead_mm"] = float(np.fmax(out["crack_lead_mm"], lead))
         if self.p.erosion is not None:  # an eroded cell is a failed one: no softening zone to report apart
             through, deepest, radius = self.p.erosion.depths()
             out.update(crack_through_mm=through, crack_failed_depth_mm=deepest, crack_damaged_depth_mm=deepest,

@@ -4,9 +4,9 @@ A step that fails (SNES diverges, or a non-finite state) is restored and retried
 run goes on with the step that worked; after an easy step (few Newton iterations, not counting those that re-balance
 the body at the step's load after an erosion) the step grows by 1.5x, but after a cut-back only once ``calm`` easy
 steps in a row have passed (through a snap, growing at once fails every other step, each failure a whole Newton
-budget). Output
-times are hit exactly. Below ``dt_min`` the run stops with :class:`SteppingError`; everything accepted before stays
-written. ``on_step(info)`` may return a reason (str) to end the run early (e.g. the needle left the skin).
+budget). Output times are hit exactly. Below ``dt_min`` the run stops with :class:`SteppingError`; everything
+accepted before stays written. ``on_step(info)`` may return a reason (str) to end the run early (e.g. the needle
+left the skin).
 """
 
 from __future__ import annotations
