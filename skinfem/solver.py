@@ -131,6 +131,7 @@ class NonlinearSolver:
         fo = form_options or {}
         self.refactor_krylov = refactor_krylov
         self._refactor = False  # the next Jacobian is factorised
+        self._fault: Exception | None = None  # raised inside a callback during the current solve
         self.u, self.bcs = u, list(bcs)
         self.F = dolfinx.fem.form(F, jit_options=fo.get("jit"))
         self.J = dolfinx.fem.form(J, jit_options=fo.get("jit"))
@@ -158,8 +159,19 @@ class NonlinearSolver:
         for k in merged:
             opts.delValue(self.prefix + k)
 
+    # A Python exception must not cross PETSc's C frames (it would end the solve as "internal error", its cause
+    # lost): the callbacks catch it. An arithmetic error (a pointwise law dividing by a crushed cell's stretch) is
+    # a state outside the residual's domain, like a NaN: SNES backs off. Any other is a fault; the solve is stopped
+    # by a domain error and the exception raised again, unchanged, once SNES has returned.
     def _residual(self, snes, x, b):
-        if self.assemble_residual(x, b):
+        try:
+            bad = self.assemble_residual(x, b)
+        except ArithmeticError:
+            bad = True
+        except Exception as err:  # noqa: BLE001  (raised again by _solve)
+            self._fault = self._fault or err
+            bad = True
+        if bad or self._fault is not None:
             snes_set_function_domain_error(snes)
 
     def assemble_residual(self, x, b) -> bool:
@@ -174,6 +186,14 @@ class NonlinearSolver:
         return bool(self.u.function_space.mesh.comm.allreduce(bad))
 
     def _jacobian(self, snes, x, A, P):
+        try:
+            self._assemble_jacobian(snes, A)
+        except ArithmeticError as err:  # the next residual, at this state or past it, is outside the domain too
+            self._fault = self._fault or FloatingPointError(f"the Jacobian: {err}")
+        except Exception as err:  # noqa: BLE001  (raised again by _solve)
+            self._fault = self._fault or err
+
+    def _assemble_jacobian(self, snes, A):
         assemble_matrix(A, self.J, self.bcs)
         if self.refactor_krylov is None:
             return
@@ -184,7 +204,7 @@ class NonlinearSolver:
 
     def assemble_jacobian(self) -> PETSc.Mat:
         """The Jacobian at the current ``u`` (identity rows on the Dirichlet dofs), in the solver's own matrix."""
-        self._jacobian(self.snes, self.u.x.petsc_vec, self.A, self.A)
+        self._assemble_jacobian(self.snes, self.A)
         return self.A
 
     def newton_decrement(self) -> float:
@@ -229,7 +249,11 @@ class NonlinearSolver:
     def _solve(self) -> SolveStats:
         dolfinx.fem.petsc.set_bc(self.u.x.petsc_vec, self.bcs)
         self.u.x.petsc_vec.copy(self.x)
+        self._fault = None
         self.snes.solve(None, self.x)
+        fault, self._fault = self._fault, None
+        if fault is not None and not isinstance(fault, ArithmeticError):
+            raise fault
         reason = self.snes.getConvergedReason()
         its = self.snes.getIterationNumber()
         res = self.snes.getFunctionNorm()
@@ -243,7 +267,10 @@ class NonlinearSolver:
 
     def _worst(self) -> Worst:
         """Where the residual of the current iterate is largest (over all ranks)."""
-        self.assemble_residual(self.x, self.b)
+        try:
+            self.assemble_residual(self.x, self.b)
+        except ArithmeticError:  # outside the domain everywhere, as far as this iterate tells
+            self.b.array[:] = np.nan
         V = self.u.function_space
         bs, n = V.dofmap.index_map_bs, V.dofmap.index_map.size_local
         r = np.linalg.norm(np.nan_to_num(self.b.array_r.reshape(-1, bs)[:n], nan=np.inf), axis=1)

@@ -112,3 +112,29 @@ def test_a_solve_resumed_after_a_probe_is_one_solve():
     u.interpolate(start)
     done, failed = DynamicRelaxation()._confirm(s, u, 3, 0, "confirmed")  # the relaxations' shared confirm
     assert failed is None and done.newton == 3 + whole.newton and np.allclose(u.x.array, solution, atol=1e-9)
+
+
+@pytest.mark.parametrize("where", ["residual", "jacobian"])
+def test_an_exception_in_a_callback_is_raised_as_itself(where):
+    """A Python exception inside SNES's callbacks stops the solve and comes out unchanged (not as PETSc's "internal
+    error"); an arithmetic one is a state outside the residual's domain, a SolverError the stepper cuts back."""
+    for raised, expected in ((KeyError("a fault"), KeyError), (ZeroDivisionError("a crushed cell"), SolverError)):
+        u, R, J, bcs = _block(lambda x: np.vstack([0.3 * x[0] ** 2, 0.1 * x[1] * x[0]]))
+        s = NonlinearSolver(R, J, u, bcs)
+        name = "assemble_residual" if where == "residual" else "_assemble_jacobian"
+        base, calls = getattr(s, name), []
+
+        def failing(*args, base=base, raised=raised, calls=calls):
+            calls.append(1)
+            if len(calls) >= 2:  # from the second evaluation on: the first step's line search cannot back off
+                raise raised
+            return base(*args)
+        setattr(s, name, failing)
+        with pytest.raises(expected) as err:
+            s.solve()
+        if expected is SolverError:
+            assert err.value.reason.startswith("DIVERGED")
+        else:
+            assert err.value is raised
+        setattr(s, name, base)  # the solver is usable again: the fault belonged to that solve
+        assert s.solve().reason.startswith("CONVERGED")
