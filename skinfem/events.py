@@ -10,6 +10,10 @@
 - ``dermis_entry``: the first step with the epidermis punctured and the tip in the next layer, the material just
   below it on the axis in the current configuration (the epidermis carried down ahead of the tip delays it);
 - ``deepest``: the deepest tip position reached (and its layer).
+- ``<layer>_cut_through`` (with the layers given): the first step at which the crack (or hole) on the path, from
+  the surface down without a gap, reaches that layer's bottom in the undeformed configuration;
+- ``tip_in_<layer>`` (with the layers given, below the top one): the first step with the needle tip in that layer,
+  by the material just below it on the axis in the current configuration;
 - ``crack_at_cohesive_edge`` (3D): the first step whose damage reaches (within an element) the edge of the
   cohesive region, which from then on confines the crack sideways (the results then depend on ``cohesive.radius_mm``).
 
@@ -41,11 +45,12 @@ def _event(name: str, row: dict, note: str = "") -> Event:
 
 
 def detect(rows: list[dict], top_thickness_mm: float, edge_mm: float | None = None,
-           top_layer: str | None = None) -> list[Event]:
+           top_layer: str | None = None, layers: list[tuple[str, float]] | None = None) -> list[Event]:
     """Events of a history (rows as written to history.csv); ``top_thickness_mm``: the epidermis thickness;
     ``edge_mm``: distance from the axis at which a 3D crack counts as at its cohesive region's edge (None: none);
     ``top_layer``: the top layer's name, for the dermis entry by the tip's layer in the current configuration
-    (None: by the tip's depth below the undeformed surface)."""
+    (None: by the tip's depth below the undeformed surface); ``layers``: (name, depth of its bottom in mm) from
+    the top down, for each layer's cut-through and tip entry."""
     if not rows:
         return []
     events = []
@@ -69,6 +74,15 @@ def detect(rows: list[dict], top_thickness_mm: float, edge_mm: float | None = No
             entry = next((r for r in rows[through:] if r["needle_depth_mm"] > top_thickness_mm), None)
         if entry is not None:
             events.append(_event("dermis_entry", entry))
+    for i, (name, bottom) in enumerate(layers or []):
+        cut = next((r for r in rows if r.get("crack_through_mm", 0.0) >= bottom - 1e-9), None)
+        if cut is not None:
+            events.append(_event(f"{name}_cut_through", cut, f"the cut on the path reached {bottom * 1e3:.4g} um "
+                                                             "below the undeformed surface"))
+        if i > 0 and "tip_layer" in rows[0]:
+            entry = next((r for r in rows if r["tip_layer"] == name), None)
+            if entry is not None:
+                events.append(_event(f"tip_in_{name}", entry))
     if edge_mm is not None:
         edge = next((r for r in rows if r.get("crack_damaged_radius_mm", 0.0) >= edge_mm), None)
         if edge is not None:

@@ -319,6 +319,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     last_vm = [None]
     ext = dict(W=0.0, travel=0.0, force=0.0)  # external work by trapezoids of force x travel
     bottoms = scene.skin.layer_bottoms_mm
+    layer_bottoms = list(zip(names, bottoms))  # each layer's cut-through and tip entry (events)
     # the crack's edge nodes are held by the symmetry condition outside it: within one element counts as reached
     edge = (scene.cohesive.radius_mm - meshing.size_field(scene)(scene.cohesive.radius_mm, 0.0, 0.0)
             if scene.skin.dim == 3 else None)
@@ -400,7 +401,8 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
                    cutbacks=info.cutbacks, dt_s=info.dt, wall_s=time.perf_counter() - t_start)
         _on_every_rank(comm, lambda: history.append(row))
         if out is not None and problem.fracture:  # events.csv as they happen
-            now = puncture_events.detect(history.rows, scene.skin.layers[0].thickness_mm, edge, names[0])
+            now = puncture_events.detect(history.rows, scene.skin.layers[0].thickness_mm, edge, names[0],
+                                           layer_bottoms)
             _on_every_rank(comm, lambda: puncture_events.write(now, out / "events.csv"), rank0=True)
         for k in totals:
             totals[k] += {"newton": info.newton, "krylov": info.krylov, "cutbacks": info.cutbacks}[k]
@@ -452,7 +454,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
             except RuntimeError:
                 pass
     rows = history.rows
-    found = puncture_events.detect(rows, scene.skin.layers[0].thickness_mm, edge, names[0])
+    found = puncture_events.detect(rows, scene.skin.layers[0].thickness_mm, edge, names[0], layer_bottoms)
     if problem.fracture and found:  # events.csv and the summary are for runs that can puncture
         if out is not None and comm.rank == 0:
             puncture_events.write(found, out / "events.csv")

@@ -51,3 +51,21 @@ def test_cross_section_and_animation(tmp_path):
     gif = Image.open(tmp_path / "a" / "insertion.gif")
     frames = len(list((tmp_path / "a" / "frames").glob("frame_*.png")))
     assert gif.n_frames == frames == sum(1 for _ in np.arange(0.02, result.rows[-1]["time_s"] + 1e-12, 0.02)) + 1
+
+
+def test_each_layer_gets_its_cut_through_and_tip_entry():
+    """A three-layer history written by hand: each layer's cut-through is the first row whose cut on the path
+    reaches that layer's bottom, each tip entry the first row with the tip in it; a layer never reached has none."""
+    from skinfem import events
+
+    def row(t, cut, layer):
+        return dict(time_s=t, needle_travel_mm=t, needle_depth_mm=0.8 * t, reaction_force_N=t, crack_through_mm=cut,
+                    tip_layer=layer)
+    rows = [row(0.01, 0.0, "sc"), row(0.02, 0.019, "sc"), row(0.03, 0.02, "ve"), row(0.04, 0.05, "ve"),
+            row(0.05, 0.09, "dermis")]
+    found = {e.name: e for e in events.detect(rows, 0.02, None, "sc",
+                                              [("sc", 0.02), ("ve", 0.075), ("dermis", 1.0)])}
+    assert found["sc_cut_through"].time_s == 0.03 and found["ve_cut_through"].time_s == 0.05
+    assert "dermis_cut_through" not in found and "tip_in_sc" not in found
+    assert found["tip_in_ve"].time_s == 0.03 and found["tip_in_dermis"].time_s == 0.05
+    assert found["epidermis_puncture"].time_s == found["sc_cut_through"].time_s  # the top layer's, by its old name
