@@ -1,4 +1,5 @@
-"""Axisymmetric puncture: the cohesive cylinder's core consumed as it fails (the paper's deleted cohesive elements).
+"""The needle's path consumed as it fails (the paper's deleted cohesive elements): the axisymmetric core, or the
+plane-strain strip.
 
 A planar crack through the axis is not axisymmetric; a hole is. The core r < Rc of the cohesive cylinder is made
 of cells that are deleted (eroded) when their mean strain energy density reaches
@@ -7,7 +8,10 @@ of cells that are deleted (eroded) when their mean strain energy density reaches
 
 the toughness of the crack a consumed slab creates, calibrated per created crack area: eroding the core over a
 height dz opens the wall of the hole, 2 pi Rc dz, at the cost Gc per unit area, and the slab holds pi Rc^2 dz of
-volume. Gc is the mode II (shear) toughness: the wall is sheared as the needle pushes the core down (Shergold &
+volume. In plane strain the same holds for the strip |x| < Rc on the symmetry line (``cohesive.mechanism =
+'consumed-core'``): per unit thickness of the half model a slab Rc dz opens one wall dz, W_c = Gc / Rc. There the
+symmetry line's mode I crack is the alternative; the strip fails by energy where the line under a round edge is
+compressed and a mode I law never opens. Gc is the mode II (shear) toughness: the wall is sheared as the needle pushes the core down (Shergold &
 Fleck's ring crack). W_c does not depend on the element size, so neither does the dissipation per unit depth once
 the core is consumed across its radius (the prototype that calibrated per cell area, Gc/h, was mesh-dependent).
 
@@ -126,8 +130,9 @@ class CoreErosion:
         return 0.5 * self.mu_spring * (1.0 - self.alive) * ufl.inner(g, g) * weight * dx
 
     def exposed(self, f):
-        """``f`` on the interior facets between a living and an eroded cell (restricted from either side)."""
-        return abs(self.alive("+") - self.alive("-")) * f("+")
+        """``f`` on the interior facets between a living and an eroded cell (restricted from either side; a number,
+        e.g. plane strain's unit weight, as it is)."""
+        return abs(self.alive("+") - self.alive("-")) * ufl.as_ufl(f)("+")
 
     def living_cells(self) -> np.ndarray:
         """This rank's cells (local and ghost) that are not eroded."""

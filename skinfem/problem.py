@@ -74,7 +74,7 @@ class Problem:
                                          self.on_surface, self.axis) if mu_f > 0.0 else None)
 
     def _cracks(self) -> list[SymmetryCrack]:
-        if not self.scene.cohesive.enabled or self.model.kind == "axisymmetric":
+        if not self.scene.cohesive.enabled or self.scene.consumes_core:
             return []
         planes = {"plane-strain": ["crack_x"], "half": ["crack_y"],
                   "quarter": ["crack_x", "crack_y"][: self.scene.cohesive.planes]}[self.scene.skin.model]
@@ -89,8 +89,8 @@ class Problem:
         return cracks
 
     def _erosion(self) -> CoreErosion | None:
-        """The consumed core of the axisymmetric model (see :mod:`skinfem.erosion`); None otherwise."""
-        if not (self.scene.cohesive.enabled and self.model.kind == "axisymmetric"):
+        """The consumed core (see :mod:`skinfem.erosion`); None with crack planes or no fracture."""
+        if not (self.scene.cohesive.enabled and self.scene.consumes_core):
             return None
         F = self.kin.F(self.u)
         density = []

@@ -60,7 +60,7 @@ def estimate(scene) -> Regime:
     slow = mach < MACH_LIMIT and t_load > PERIODS_LIMIT * T1
     if m.drive == "impact":
         choice, reason = "dynamic", "an impact: the needle moves under its own inertia"
-    elif scene.cohesive.enabled and scene.skin.model == "axisymmetric" and scene.cohesive.core_criterion == "griffith":
+    elif scene.cohesive.enabled and scene.consumes_core and scene.cohesive.core_criterion == "griffith":
         choice, reason = "hybrid", ("a consumed core eroded by Griffith's criterion: its trial erosions are static "
                                     "energy balances, quasi-static steps with the snaps crossed")
     elif not slow:

@@ -255,14 +255,14 @@ class Skin(_Strict):
 
 class LayerFracture(_Strict):
     """Fracture properties of one layer's part of the crack (None: the section's). Symmetry-plane cracks open in
-    pure mode I, so only the mode I ones act there; the axisymmetric consumed core uses only the shear toughness."""
+    pure mode I, so only the mode I ones act there; a consumed core uses only the shear toughness."""
 
     normal_strength_MPa: float | None = Field(default=None, gt=0.0, le=MAX_STRENGTH_MPA)
     """Mode I strength of this layer's part of the crack (MPa)."""
     normal_toughness_J_per_m2: float | None = Field(default=None, gt=0.0, le=MAX_TOUGHNESS)
     """Mode I toughness of this layer's part of the crack (J/m^2)."""
     shear_toughness_J_per_m2: float | None = Field(default=None, gt=0.0, le=MAX_TOUGHNESS)
-    """Shear toughness (J/m^2): the axisymmetric core's criterion."""
+    """Shear toughness (J/m^2): the consumed core's criterion."""
 
 
 class Cohesive(_Strict):
@@ -276,7 +276,8 @@ class Cohesive(_Strict):
     axisymmetric model has no crack plane: there the cylinder's core is consumed from the surface down, Gc the shear
     toughness (see :mod:`skinfem.erosion`), by ``core_criterion``: "griffith", the front goes when the energy its
     erosion releases pays Gc for the wall it opens (needs the hybrid analysis), or "local", a cell goes when its own
-    strain energy density reaches 2 Gc / radius_mm. Initial stiffness
+    strain energy density reaches 2 Gc / radius_mm. With ``mechanism = 'consumed-core'`` the plane-strain model's
+    strip |x| < radius_mm is consumed in the same way instead of cracking (Gc / radius_mm). Initial stiffness
     K = stiffness_factor x E_top / h_path unless ``stiffness_N_per_mm3`` is given (a numerical parameter of the
     intrinsic law: large enough that the intact interface adds no visible compliance). ``viscosity_s`` > 0: viscous
     regularisation of the softening (Abaqus' viscosity coefficient, s), off by default. ``layers``: per-layer
@@ -290,7 +291,7 @@ class Cohesive(_Strict):
     depth_mm: float = Field(default=0.8, gt=0.0, le=800.0)
     """Depth of the cohesive cylinder (mm)."""
     enabled: bool = False
-    """Whether the skin can break (crack planes, or the consumed core in axisymmetry)."""
+    """Whether the skin can break (crack planes, or a consumed core: see ``mechanism``)."""
     planes: int = Field(default=1, ge=1, le=2)
     """Crack planes of the quarter model: 1 (x = 0) or 2 (a cross-shaped crack)."""
     normal_strength_MPa: float = Field(default=0.7333, gt=0.0, le=MAX_STRENGTH_MPA)
@@ -311,8 +312,12 @@ class Cohesive(_Strict):
     """Viscous regularisation of the softening (s); 0 = off."""
     layers: dict[str, LayerFracture] = Field(default_factory=dict)
     """Per-layer fracture properties by layer name."""
+    mechanism: Literal["auto", "crack-planes", "consumed-core"] = "auto"
+    """How the path fails: 'crack-planes' (cohesive cracks on the symmetry planes), 'consumed-core' (the cells
+    within radius_mm of the path eroded: the axisymmetric cylinder's core, the plane-strain strip |x| < radius_mm),
+    'auto' (the core in axisymmetry, crack planes otherwise)."""
     core_criterion: Literal["local", "griffith"] = "local"
-    """Axisymmetric core: 'local' (energy density) or 'griffith' (energy release)."""
+    """Consumed core: 'local' (energy density) or 'griffith' (energy release)."""
     notch_depth_mm: float = Field(default=0.0, ge=0.0, le=800.0)
     """A traction-free cut on the crack plane from the surface down to this depth (mm) at the start, as the notch
     of a fracture test (0: none). Symmetry-plane cracks only."""
@@ -643,7 +648,14 @@ class Scene(_Strict):
         if self.cohesive.depth_mm > depth + 1e-12:
             raise ValueError(f"cohesive.depth_mm = {self.cohesive.depth_mm} must be <= skin depth {depth:.4g} mm")
         if self.cohesive.enabled:
-            axi = skin.model == "axisymmetric"
+            mechanism = self.cohesive.mechanism
+            if mechanism == "crack-planes" and skin.model == "axisymmetric":
+                raise ValueError("cohesive.mechanism = 'crack-planes' needs a symmetry plane: the axisymmetric model "
+                                 "has none (its path fails as a consumed core)")
+            if mechanism == "consumed-core" and skin.model not in ("axisymmetric", "plane-strain"):
+                raise ValueError(f"cohesive.mechanism = 'consumed-core' acts in the axisymmetric and plane-strain "
+                                 f"models, not in skin.model = {skin.model!r}")
+            axi = self.consumes_core  # the fields below: those of the consumed core, or of the crack planes
             unused = ["normal_strength_MPa", "normal_toughness_J_per_m2"] if axi else ["shear_toughness_J_per_m2"]
             why = "its consumed core uses the shear toughness only" if axi else "a symmetry-plane crack is pure mode I"
             for name, own in self.cohesive.layers.items():
@@ -653,8 +665,9 @@ class Scene(_Strict):
                                      f"{skin.model!r} ({why})")
             if self.cohesive.core_criterion == "griffith":
                 if not axi:
-                    raise ValueError(f"cohesive.core_criterion = 'griffith' acts on the axisymmetric model's consumed "
-                                     f"core only, not in skin.model = {skin.model!r}")
+                    raise ValueError(f"cohesive.core_criterion = 'griffith' acts on a consumed core only (the "
+                                     f"axisymmetric model, or cohesive.mechanism = 'consumed-core'), not on the "
+                                     f"crack planes of skin.model = {skin.model!r}")
                 if self.solver.analysis not in ("auto", "hybrid"):
                     raise ValueError(f"cohesive.core_criterion = 'griffith' needs solver.analysis = 'hybrid' or "
                                      f"'auto' (its trial erosions are static energy balances), not "
@@ -665,8 +678,8 @@ class Scene(_Strict):
                                      "static snap, crossed by relaxation)")
             if self.cohesive.notch_depth_mm > 0.0:
                 if axi:
-                    raise ValueError("cohesive.notch_depth_mm acts on a symmetry-plane crack, not on the "
-                                     "axisymmetric model's consumed core")
+                    raise ValueError("cohesive.notch_depth_mm acts on a symmetry-plane crack, not on a consumed "
+                                     "core (the axisymmetric model's, or cohesive.mechanism = 'consumed-core')")
                 if self.cohesive.notch_depth_mm >= self.cohesive.depth_mm:
                     raise ValueError(f"cohesive.notch_depth_mm = {self.cohesive.notch_depth_mm} must be < "
                                      f"cohesive.depth_mm = {self.cohesive.depth_mm}")
@@ -714,13 +727,21 @@ class Scene(_Strict):
         return dataclasses.replace(law, Tn=own.normal_strength_MPa or law.Tn,
                                    Gn=1e-3 * own.normal_toughness_J_per_m2 if own.normal_toughness_J_per_m2 else law.Gn)
 
+    @property
+    def consumes_core(self) -> bool:
+        """Whether the needle's path fails as a consumed core (see :mod:`skinfem.erosion`), not as crack planes."""
+        m = self.cohesive.mechanism
+        return m == "consumed-core" or (m == "auto" and self.skin.model == "axisymmetric")
+
     def erosion_energy_density(self, layer: str) -> float:
-        """The axisymmetric core's critical strain energy density in the named layer, 2 Gc / Rc (MPa), Gc its shear
-        toughness (N/mm) and Rc the cohesive radius (mm): see :mod:`skinfem.erosion`."""
+        """The consumed core's critical strain energy density in the named layer (MPa): Gc times the wall a unit
+        volume of the core opens, 2 Gc / Rc for the axisymmetric core, Gc / Rc for the plane-strain strip, with
+        Gc its shear toughness (N/mm) and Rc the cohesive radius (mm): see :mod:`skinfem.erosion`."""
         own = self.cohesive.layers.get(layer)
         G = (own.shear_toughness_J_per_m2 if own and own.shear_toughness_J_per_m2
              else self.cohesive.shear_toughness_J_per_m2)
-        return 2.0 * 1e-3 * G / self.cohesive.radius_mm
+        walls = 2.0 if self.skin.model == "axisymmetric" else 1.0
+        return walls * 1e-3 * G / self.cohesive.radius_mm
 
     def layer_laws(self) -> list[tuple[float, object]]:
         """[(depth of the layer's bottom (mm), its cohesive law)] from the top down."""

@@ -76,3 +76,24 @@ def test_griffith_erodes_no_later_and_its_energy_balance_closes():
     for r in rows:  # work = stored + contact + released (quasi-static steps: the trapezoidal rule's error only)
         stored = r["elastic_energy_mJ"] + r["contact_energy_mJ"] + r["eroded_energy_mJ"]
         assert abs(r["external_work_mJ"] - stored) <= 0.01 * rows[-1]["external_work_mJ"]
+
+
+def test_plane_strain_strip_is_consumed_from_the_surface_down_within_it():
+    """``cohesive.mechanism = 'consumed-core'`` in plane strain: no crack line, the strip |x| < Rc erodes at
+    W_c = Gc / Rc (one wall per slab of the half model, half the axisymmetric core's 2 Gc / Rc), from the surface
+    down the symmetry line and never outside the strip; no energy is created. A toughness low enough (0.5 J/m^2)
+    for the paper's epidermis to reach it under the blade within 70 um."""
+    scene, result = run_once(SCENE, COARSE + ["cohesive.enabled=true", 'skin.model="plane-strain"',
+                                              'cohesive.mechanism="consumed-core"', "motion.final_depth_mm=0.07",
+                                              "cohesive.shear_toughness_J_per_m2=0.5"])
+    assert math.isclose(scene.erosion_energy_density("epidermis"), 0.5e-3 / 0.025)
+    assert scene.consumes_core and math.isnan(result.rows[-1]["crack_lead_mm"])  # no crack line to lead
+    rows = result.rows
+    first = next(i for i, r in enumerate(rows) if r["crack_failed_depth_mm"] > 0.0)
+    h = scene.mesh.h_path
+    for r in rows[first:]:
+        assert r["crack_failed_depth_mm"] - 2.0 * h <= r["crack_through_mm"] <= r["crack_failed_depth_mm"] + 1e-12
+        assert r["crack_damaged_radius_mm"] <= scene.cohesive.radius_mm + 1e-12
+        stored = r["elastic_energy_mJ"] + r["contact_energy_mJ"] + r["eroded_energy_mJ"]
+        assert r["external_work_mJ"] >= stored - 1e-3 * abs(r["external_work_mJ"])
+    assert rows[-1]["crack_through_mm"] > 2.0 * h

@@ -56,8 +56,23 @@ def _kill_after(cmd: list[str], history: Path, rows: int) -> int:
             break
         time.sleep(0.02)
     p.wait()
+    _kill_strays(str(history.parent))
     assert p.returncode == -signal.SIGKILL, "the run ended before it could be killed"
     return len(history.read_text().splitlines()) - 1
+
+
+def _kill_strays(marker: str) -> None:
+    """SIGKILL what is left of a killed run: Open MPI's ranks are not in mpirun's process group, and outlive it."""
+    for proc in Path("/proc").glob("[0-9]*"):
+        try:
+            args = (proc / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if marker.encode() in args and int(proc.name) != os.getpid():
+            try:
+                os.kill(int(proc.name), signal.SIGKILL)
+            except OSError:
+                pass
 
 
 def _fields_readable(folder: Path) -> int:
