@@ -11,9 +11,10 @@ height dz opens the wall of the hole, 2 pi Rc dz, at the cost Gc per unit area, 
 volume. In plane strain the same holds for the strip |x| < Rc on the symmetry line (``cohesive.mechanism =
 'consumed-core'``): per unit thickness of the half model a slab Rc dz opens one wall dz, W_c = Gc / Rc. There the
 symmetry line's mode I crack is the alternative; the strip fails by energy where the line under a round edge is
-compressed and a mode I law never opens. Gc is the mode II (shear) toughness: the wall is sheared as the needle pushes the core down (Shergold &
-Fleck's ring crack). W_c does not depend on the element size, so neither does the dissipation per unit depth once
-the core is consumed across its radius (the prototype that calibrated per cell area, Gc/h, was mesh-dependent).
+compressed and a mode I law never opens. Gc is the mode II (shear) toughness: the wall is sheared as the needle
+pushes the core down (Shergold & Fleck's ring crack). W_c does not depend on the element size, so neither does
+the dissipation per unit depth once the core is consumed across its radius (the prototype that calibrated per
+cell area, Gc/h, was mesh-dependent).
 
 An eroded cell keeps no strain energy and no contact; the needle touches the surfaces that bound the living cells:
 the top surface where its cell lives and every interior facet between a living and an eroded cell (the hole's
