@@ -36,7 +36,7 @@ from .preflight import warnings as preflight_warnings
 from .problem import Problem
 from .progress import Progress
 from .quasistatic import QuasiStatic
-from .stepping import SteppingError, TimeControl
+from .stepping import Stepper, SteppingError, TimeControl
 
 
 class RunError(RuntimeError):
@@ -223,9 +223,21 @@ def time_control(scene) -> TimeControl:
                        easy_iterations=s.easy_iterations, output_times=outs)
 
 
-def _steppers(scene, problem, analysis: str, linear_solver: linear.LinearSolver, say=None):
-    """(stepper, skin stepper, displacement where forces balance) for the scene's analysis and drive, with the
-    chosen linear solver (:mod:`skinfem.linear`; its PETSc options under the scene's)."""
+@dataclass(frozen=True)
+class Steppers:
+    """The steppers of a run by role: the one that is run, the skin's own (quasi-static or generalized-alpha), the
+    displacement where forces balance, and the hybrid analysis or the impact drive when the run has one."""
+
+    stepper: Stepper
+    skin: Stepper
+    balanced: dolfinx.fem.Function
+    hybrid: QuasiStaticWithSnaps | None = None
+    impact: NeedleImpact | None = None
+
+
+def _steppers(scene, problem, analysis: str, linear_solver: linear.LinearSolver, say=None) -> Steppers:
+    """The run's :class:`Steppers` for the scene's analysis and drive, with the chosen linear solver
+    (:mod:`skinfem.linear`; its PETSc options under the scene's)."""
     sv, motion = scene.solver, scene.motion
     options = {**linear_solver.options, **sv.petsc_options}  # with friction the choice is LU or GMRES
     kw = dict(solver_options=options, rtol=sv.rtol, atol=sv.atol, max_it=sv.max_iterations,
@@ -234,7 +246,7 @@ def _steppers(scene, problem, analysis: str, linear_solver: linear.LinearSolver,
     if analysis in ("quasi-static", "hybrid"):
         static = QuasiStatic(problem.u, problem.energy, problem.bcs, problem.set_time, load=motion.travel, **kw)
         if analysis == "quasi-static":
-            return static, static, problem.u
+            return Steppers(static, static, problem.u)
     impact = motion.drive == "impact"
     set_time = (lambda t: problem.set_time(t, move_needle=False)) if impact else problem.set_time
     skin = GeneralizedAlpha(problem.u, problem.energy, problem.mass, problem.bcs, set_time, scheme=sv.scheme,
@@ -254,14 +266,14 @@ def _steppers(scene, problem, analysis: str, linear_solver: linear.LinearSolver,
         loaded = (lambda: problem.model.replicas * assemble_scalar(force)) if eroding else None
         stepper = QuasiStaticWithSnaps(static, skin, relax, settle=problem.erode if eroding else None,
                                        keep=problem.keep_erosion if eroding else None, force=loaded)
-        return stepper, skin, stepper.u_report
+        return Steppers(stepper, skin, stepper.u_report, hybrid=stepper)
     if not impact:
-        return skin, skin, skin.u_alpha_out
+        return Steppers(skin, skin, skin.u_alpha_out)
     force = dolfinx.fem.form(problem.force_form(skin.u_alpha))
     k = problem.model.replicas  # the needle is whole; the model holds 1/k of the skin
     impact_stepper = NeedleImpact(skin, problem.place_needle, lambda: k * assemble_scalar(force), motion.needle_mass,
                                   motion.impact_velocity_mm_per_s, motion.drive_force_N)
-    return impact_stepper, skin, skin.u_alpha_out
+    return Steppers(impact_stepper, skin, skin.u_alpha_out, impact=impact_stepper)
 
 
 def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, log=None,
@@ -298,9 +310,9 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     say("skinfem: " + linear_solver.describe().rstrip())
     if out is not None and not resume:
         _on_every_rank(comm, lambda: _append(out / "analysis.txt", linear_solver.describe()), rank0=True)
-    stepper, skin, w = _steppers(scene, problem, analysis, linear_solver, say)
-    impact = stepper if isinstance(stepper, NeedleImpact) else None
-    hybrid = stepper if isinstance(stepper, QuasiStaticWithSnaps) else None
+    steppers = _steppers(scene, problem, analysis, linear_solver, say)
+    stepper, skin, w = steppers.stepper, steppers.skin, steppers.balanced
+    impact, hybrid = steppers.impact, steppers.hybrid
     monitor = Monitor(problem, w)
     names = problem.model.layer_names
     columns = (["time_s", "balance_time_s", "needle_travel_mm", "needle_depth_mm", "reaction_force_N",
@@ -467,7 +479,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     if out is not None and scene.output.animation and comm.size == 1 and (out / "frames").is_dir():
         _animate(out / "frames", out / "insertion.gif", say)
     result = RunResult(rows, dofs, len(rows), totals["newton"], totals["krylov"], totals["cutbacks"],
-                       time.perf_counter() - t_start, out, found, regime, getattr(stepper, "stop_reason", ""))
+                       time.perf_counter() - t_start, out, found, regime, stepper.stop_reason)
     if rows:
         viscous = " (with a Prony series the residual also holds the viscous work: elastic energy is the " \
                   "instantaneous Ogden energy)" if problem.visco else ""

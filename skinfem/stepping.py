@@ -58,7 +58,9 @@ class Stepper(ABC):
     """A time stepper: ``save``/``restore`` the state around a trial step, ``predict(t, dt)``,
     ``solve(t, dt) -> SolveStats``, ``accept(t, dt)``; ``state()``/``load_state(state)`` the whole state between
     steps (nested dicts of numpy arrays and numbers, this rank's part), which a checkpoint writes and a resumed run
-    reads back."""
+    reads back. ``stop_reason``: why :meth:`run` ended before its end time ("" if it did not)."""
+
+    stop_reason: str = ""
 
     @abstractmethod
     def save(self) -> None: ...
