@@ -556,6 +556,8 @@ class Solver(_Strict):
     """Cutbacks (halvings) allowed per step."""
     easy_iterations: int = Field(default=5, ge=1, le=50)
     """A step with at most this many Newton iterations lets the next grow by 1.5x."""
+    recall_snap_step: bool = False
+    """A failed step retries at once with the step that crossed the last snap, instead of halving down to it."""
     max_iterations: int = Field(default=25, ge=2, le=500)
     """Newton iterations per solve."""
     rtol: float = Field(default=1e-9, gt=0.0, lt=1.0)

@@ -220,7 +220,7 @@ def time_control(scene) -> TimeControl:
     if scene.output.interval_s:
         outs = list(np.arange(scene.output.interval_s, end * (1 + 1e-12), scene.output.interval_s))
     return TimeControl(end=end, dt_initial=dt0, dt_min=s.dt_min_s, dt_max=dt_max, max_cutbacks=s.max_cutbacks,
-                       easy_iterations=s.easy_iterations, output_times=outs)
+                       easy_iterations=s.easy_iterations, recall=s.recall_snap_step, output_times=outs)
 
 
 @dataclass(frozen=True)
@@ -351,7 +351,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
         totals.update(state["totals"])
         rows, fields_kept = json.loads(state["rows"]), int(state["fields_written"])
         start = dict(t0=float(state["loop"]["t"]), dt0=float(state["loop"]["dt"]), n0=int(state["loop"]["n"]),
-                     hold0=int(state["loop"].get("hold", 0)))
+                     hold0=int(state["loop"].get("hold", 0)), recall0=float(state["loop"].get("recall", 0.0)))
         say(f"skinfem: resuming {out} from its checkpoint at step {start['n0']}, t = {start['t0']:.6g} s")
     history = History(out / "history.csv", columns, comm, rows) if out is not None else _Memory(columns)
     fields = Fields(out / "fields.xdmf", problem, fields_kept) if (out is not None and scene.output.xdmf) else None
@@ -367,7 +367,8 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
                                                           and time.perf_counter() - clock["last"] >= wall)
         if out is None or not comm.allreduce(due, op=MPI.LOR):
             return
-        state = {"loop": {"t": info.time, "dt": info.dt_next, "n": info.step, "hold": info.hold_next},
+        state = {"loop": {"t": info.time, "dt": info.dt_next, "n": info.step, "hold": info.hold_next,
+                          "recall": info.recall_next},
                  "stepper": stepper.state(),
                  "problem": problem.state(), "ext": dict(ext), "totals": dict(totals),
                  "rows": json.dumps(history.rows), "fields_written": fields.count if fields is not None else 0}

@@ -4,9 +4,11 @@ A step that fails (SNES diverges, or a non-finite state) is restored and retried
 run goes on with the step that worked; after an easy step (few Newton iterations, not counting those that re-balance
 the body at the step's load after an erosion) the step grows by 1.5x, but after a cut-back only once ``calm`` easy
 steps in a row have passed (through a snap, growing at once fails every other step, each failure a whole Newton
-budget). Output times are hit exactly. Below ``dt_min`` the run stops with :class:`SteppingError`; everything
-accepted before stays written. ``on_step(info)`` may return a reason (str) to end the run early (e.g. the needle
-left the skin).
+budget). With ``recall``, a step's second cut-back goes at once to the step that crossed the last snap (when that
+is smaller), so that each snap after the first is not found again by halving from a travel-sized step (an eroding
+core's every row: about 15 failed solves). Output times are hit exactly. Below ``dt_min`` the run stops with
+:class:`SteppingError`; everything accepted before stays written. ``on_step(info)`` may return a reason (str) to end
+the run early (e.g. the needle left the skin).
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ class StepInfo:
     output: bool
     dt_next: float = 0.0  # the step the next one will try (s): with ``step`` and ``time``, where a resumed run starts
     hold_next: int = 0  # easy steps still needed before the step may grow (after a cut-back)
+    recall_next: float = 0.0  # the step that crossed the last snap (s; 0: none yet), with ``recall``
 
 
 @dataclass
@@ -51,6 +54,7 @@ class TimeControl:
     grow: float = 1.5
     cut: float = 0.5
     calm: int = 3
+    recall: bool = False
     output_times: list[float] = field(default_factory=list)
 
 
@@ -84,10 +88,11 @@ class Stepper(ABC):
     def load_state(self, state: dict) -> None: ...
 
     def run(self, control: TimeControl, on_step=None, t0: float = 0.0, dt0: float | None = None,
-            n0: int = 0, hold0: int = 0) -> list[StepInfo]:
+            n0: int = 0, hold0: int = 0, recall0: float = 0.0) -> list[StepInfo]:
         """Step from t0 (s) to ``control.end``; a resumed run passes the step to try first (``dt0``), the number
-        of steps already taken (``n0``) and the easy steps still needed before growth (``hold0``)."""
-        t, n, hold = t0, n0, hold0
+        of steps already taken (``n0``), the easy steps still needed before growth (``hold0``) and the step that
+        crossed the last snap (``recall0``)."""
+        t, n, hold, recalled = t0, n0, hold0, recall0
         dt = min(control.dt_initial, control.dt_max) if dt0 is None else dt0
         self.stop_reason = ""
         outputs = sorted(x for x in control.output_times if t0 < x <= control.end + 1e-14 * control.end)
@@ -110,11 +115,15 @@ class Stepper(ABC):
                     self.restore()
                     cutbacks += 1
                     step *= control.cut
+                    if control.recall and cutbacks == 2 and recalled > 0.0:
+                        step = min(step, recalled)
                     if step < control.dt_min or cutbacks > control.max_cutbacks:
                         raise SteppingError(
                             f"step from t = {t:.6g} s failed after {cutbacks} cutbacks "
                             f"(last dt = {step / control.cut:.3g}"
                             f" s, dt_min = {control.dt_min:.3g} s): {err}", t, step / control.cut, str(err)) from err
+            if cutbacks:
+                recalled = step
             t_new = t + step
             if abs(t_new - next_out) <= eps:
                 t_new = next_out
@@ -131,7 +140,7 @@ class Stepper(ABC):
             else:  # a hard or cut-back step, or too soon after one: go on with the step that worked
                 dt = min(step, control.dt_max)
             info = StepInfo(n, t_new, step, stats.newton, stats.krylov, cutbacks, time.perf_counter() - start, is_out,
-                            dt, hold)
+                            dt, hold, recalled)
             infos.append(info)
             t = t_new
             if on_step is not None and (reason := on_step(info)):

@@ -70,6 +70,37 @@ def test_after_a_cutback_the_step_waits_for_calm_steps_before_growing():
     assert failures[3] < 0.65 * failures[0]
 
 
+class Snaps(Toy):
+    """Steps that start within one of the snaps [x, x + width] (x in ``at``: as the erosion of a row of cells
+    applied at the start of the step after it went) fail unless at most ``max_dt`` long."""
+
+    def __init__(self, at, max_dt, width=0.05):
+        super().__init__(max_dt)
+        self.at, self.width = at, width
+
+    def solve(self, t, dt):
+        self.trials.append(dt)
+        if dt > self.max_dt and any(x <= t < x + self.width for x in self.at):
+            raise SolverError("DIVERGED_LINE_SEARCH", 3, 1.0)
+        self.value = t + dt
+        return SolveStats(2, 2, 0.0, "CONVERGED_FNORM_ABS")
+
+
+def test_recall_enters_each_later_snap_with_two_failures():
+    """Three alike snaps, each entered from travel-sized steps of 0.05 and crossed only by steps of at most 1e-3:
+    halving finds that size again at each (6 failures); with ``recall`` the second failure goes to the step that
+    crossed the last snap (2 failures at the later snaps), and the step info carries it for a resumed run."""
+    entries = {}
+    for recall in (False, True):
+        toy = Snaps([0.2, 0.5, 0.8], 1e-3)
+        infos = toy.run(TimeControl(end=1.0, dt_initial=0.05, dt_min=1e-6, dt_max=0.05, recall=recall))
+        assert infos[-1].time == pytest.approx(1.0)
+        entries[recall] = [i.cutbacks for i in infos if i.cutbacks > 1]
+    assert entries[False] == [6, 6, 6]
+    assert entries[True] == [6, 2, 2]
+    assert 0.0 < infos[-1].recall_next <= 1e-3
+
+
 def test_gives_up_below_dt_min_with_the_last_good_time():
     toy = Toy(max_dt=1e-6, fail_after=0.3)
     with pytest.raises(SteppingError) as err:
