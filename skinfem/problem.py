@@ -390,11 +390,24 @@ class Problem:
             self._top_X = self._dof_X[self._top_dofs]
         return self._top_dofs, self._top_X
 
+    def _held(self) -> np.ndarray | None:
+        """Whether a living cell holds each of this rank's dof nodes (local, then ghost); None without erosion. The
+        nodes only eroded cells hold are no longer skin: their springs let them drift."""
+        if self.erosion is None:
+            return None
+        held = np.zeros(self._dof_X.shape[0], dtype=bool)
+        held[self.V.dofmap.list[self.erosion.living_cells()].ravel()] = True
+        return held
+
     def surface_and_tip(self, u) -> tuple[float, float]:
         """(height (mm, <= 0 when pushed down) of the skin's deformed surface where it leaves the needle: the
         top-surface node nearest the axis that the needle does not touch; reference depth (mm) of the material
-        point just below the tip, in the current configuration) over all ranks."""
+        point just below the tip, in the current configuration) over all ranks. With a consumed core, of the nodes
+        living cells hold."""
         top, top_X = self._top()
+        held = self._held()
+        if held is not None:
+            top, top_X = top[held[top]], top_X[held[top]]
         g = self.nodal_gaps(top_X, top, u)
         x = top_X + u.x.array.reshape(-1, self.gdim)[top]
         free = g > 0.05 * self.scene.mesh.h_path
@@ -406,6 +419,8 @@ class Problem:
         # the material just below the tip: the highest node under it within half a tip radius of the axis, where it
         # is now (an opened crack's faces have moved aside)
         near = (np.linalg.norm(cur[:, :-1], axis=1) < 0.5 * self.scene.needle.tip_radius_mm) & (cur[:, -1] < tip)
+        if held is not None:
+            near &= held[: X.shape[0]]
         if near.any():
             k = int(np.argmax(np.where(near, cur[:, -1], -np.inf)))
             under = (float(cur[k, -1]), float(-X[k, -1]))

@@ -97,3 +97,24 @@ def test_plane_strain_strip_is_consumed_from_the_surface_down_within_it():
         stored = r["elastic_energy_mJ"] + r["contact_energy_mJ"] + r["eroded_energy_mJ"]
         assert r["external_work_mJ"] >= stored - 1e-3 * abs(r["external_work_mJ"])
     assert rows[-1]["crack_through_mm"] > 2.0 * h
+
+
+def test_the_nodes_only_eroded_cells_hold_are_not_the_surface():
+    """An eroded cell's nodes that no living cell holds are kept by a weak spring only and drift (in a dynamic run
+    they coasted 80 um down): the deformed surface and the material under the tip are read from living cells."""
+    from mpi4py import MPI
+
+    from skinfem import mesh as meshing
+    from skinfem.problem import Problem
+    from skinfem.scene import load_scene
+
+    scene = load_scene(SCENE, COARSE + ["cohesive.enabled=true"])
+    problem = Problem(scene, meshing.build(scene, MPI.COMM_WORLD))
+    u, e = problem.u, problem.erosion
+    assert abs(problem.surface_and_tip(u)[0]) < 1e-12  # undeformed: the surface beside the needle is at z = 0
+    e._set_alive(e.core[e._front()], 0.0)  # the core's top row eroded
+    drifting = ~problem._held()
+    assert drifting.any()
+    u.x.array.reshape(-1, problem.gdim)[drifting, -1] = -0.08
+    rim, below = problem.surface_and_tip(u)
+    assert abs(rim) < 1e-12 and below > 0.0  # the hole's rim, and the floor of living cells under the tip
