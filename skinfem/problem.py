@@ -366,9 +366,9 @@ class Problem:
         """Largest penetration (mm) of the top-surface nodes into the needle (0 if none); with a consumed core, of
         every node of a living cell; ``deepest_inside`` becomes that node's reference position (mm)."""
         nodes, X = self._top()
-        if self.erosion is not None:  # the living cells' nodes: the hole's walls, not the eroded cells' top
-            nodes = np.unique(self.V.dofmap.list[self.erosion.living_cells()])
-            nodes = nodes[nodes < self.V.dofmap.index_map.size_local]
+        held = self._held()
+        if held is not None:  # the living cells' nodes: the hole's walls, not the eroded cells' top
+            nodes = np.flatnonzero(held[: self.V.dofmap.index_map.size_local]).astype(nodes.dtype)
             X = self._dof_X[nodes]
         g = self.nodal_gaps(X, nodes, u)
         i = int(np.argmin(g)) if g.size else -1

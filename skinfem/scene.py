@@ -657,16 +657,16 @@ class Scene(_Strict):
             if mechanism == "consumed-core" and skin.model not in ("axisymmetric", "plane-strain"):
                 raise ValueError(f"cohesive.mechanism = 'consumed-core' acts in the axisymmetric and plane-strain "
                                  f"models, not in skin.model = {skin.model!r}")
-            axi = self.consumes_core  # the fields below: those of the consumed core, or of the crack planes
-            unused = ["normal_strength_MPa", "normal_toughness_J_per_m2"] if axi else ["shear_toughness_J_per_m2"]
-            why = "its consumed core uses the shear toughness only" if axi else "a symmetry-plane crack is pure mode I"
+            core = self.consumes_core  # the fields below: those of the consumed core, or of the crack planes
+            unused = ["normal_strength_MPa", "normal_toughness_J_per_m2"] if core else ["shear_toughness_J_per_m2"]
+            why = "its consumed core uses the shear toughness only" if core else "a symmetry-plane crack is pure mode I"
             for name, own in self.cohesive.layers.items():
                 given = [k for k in unused if getattr(own, k) is not None]
                 if given:
                     raise ValueError(f"cohesive.layers.{name}.{given[0]} does not act in skin.model = "
                                      f"{skin.model!r} ({why})")
             if self.cohesive.core_criterion == "griffith":
-                if not axi:
+                if not core:
                     raise ValueError(f"cohesive.core_criterion = 'griffith' acts on a consumed core only (the "
                                      f"axisymmetric model, or cohesive.mechanism = 'consumed-core'), not on the "
                                      f"crack planes of skin.model = {skin.model!r}")
@@ -679,7 +679,7 @@ class Scene(_Strict):
                                      "or 'relaxation', not 'inertia' (a trial erosion Newton cannot balance is a "
                                      "static snap, crossed by relaxation)")
             if self.cohesive.notch_depth_mm > 0.0:
-                if axi:
+                if core:
                     raise ValueError("cohesive.notch_depth_mm acts on a symmetry-plane crack, not on a consumed "
                                      "core (the axisymmetric model's, or cohesive.mechanism = 'consumed-core')")
                 if self.cohesive.notch_depth_mm >= self.cohesive.depth_mm:

@@ -114,14 +114,14 @@ class Stepper(ABC):
                 except (SolverError, FloatingPointError) as err:
                     self.restore()
                     cutbacks += 1
-                    step *= control.cut
+                    tried, step = step, step * control.cut
                     if control.recall and cutbacks == 2 and recalled > 0.0:
                         step = min(step, recalled)
                     if step < control.dt_min or cutbacks > control.max_cutbacks:
                         raise SteppingError(
                             f"step from t = {t:.6g} s failed after {cutbacks} cutbacks "
-                            f"(last dt = {step / control.cut:.3g}"
-                            f" s, dt_min = {control.dt_min:.3g} s): {err}", t, step / control.cut, str(err)) from err
+                            f"(last dt = {tried:.3g}"
+                            f" s, dt_min = {control.dt_min:.3g} s): {err}", t, tried, str(err)) from err
             if cutbacks:
                 recalled = step
             t_new = t + step
