@@ -12,7 +12,7 @@ from typing import Any
 
 import ufl
 
-from .needle import signed_distance
+from .needle import needle_coordinates, signed_distance
 
 
 @dataclass
@@ -36,6 +36,18 @@ class PenaltyContact:
 
     def pressure(self, x):
         return self.penalty * self.penetration(x)
+
+    def backing_force_density(self, x, axis: int):
+        """Axial force on the patch's backing per reference area (+ = pushing it back up; 0 without a backing):
+        where the backing is the part of the needle's surface nearest to x and x is past it."""
+        rho, zeta, _ = needle_coordinates(x, self.tip_height, self.kind)
+        gp = self.shape.backing_gap(rho, zeta)
+        if gp is None:
+            return ufl.as_ufl(0.0)
+        g = self.gap(x)
+        xv = ufl.variable(x)
+        n = ufl.diff(signed_distance(self.shape, xv, self.tip_height, self.kind), xv)
+        return -self.penalty * ufl.conditional(ufl.And(ufl.lt(gp, 0.0), ufl.le(gp, g)), -gp, 0.0) * n[axis]
 
     def needle_force_density(self, x, axis: int):
         """Axial force on the needle per reference area (+ = pushing the needle back up)."""

@@ -14,6 +14,8 @@
   the surface down without a gap, reaches that layer's bottom in the undeformed configuration;
 - ``tip_in_<layer>`` (with the layers given, below the top one): the first step with the needle tip in that layer,
   by the material just below it on the axis in the current configuration;
+- ``backing_contact`` (a needle on a patch backing): the first step at which the skin's top touches the backing
+  (``backing_force_N`` > 0): the needle is in to its base, what ends a real insertion;
 - ``crack_at_cohesive_edge`` (3D): the first step whose damage reaches (within an element) the edge of the
   cohesive region, which from then on confines the crack sideways (the results then depend on ``cohesive.radius_mm``).
 
@@ -89,6 +91,10 @@ def detect(rows: list[dict], top_thickness_mm: float, edge_mm: float | None = No
             events.append(_event("crack_at_cohesive_edge", edge, f"damage reached r = "
                                  f"{edge['crack_damaged_radius_mm'] * 1e3:.4g} um, within an element of the cohesive "
                                  "region's edge: the crack is confined there (cohesive.radius_mm)"))
+    touch = next((r for r in rows if r.get("backing_force_N", 0.0) > 0.0), None)
+    if touch is not None:
+        events.append(_event("backing_contact", touch, f"the skin's top met the backing, "
+                                                       f"{touch['backing_force_N'] * 1e3:.4g} mN on it"))
     deepest = max(rows, key=lambda r: r["needle_depth_mm"])
     events.append(_event("deepest", deepest, f"tip in the {deepest.get('tip_layer', '?')}"))
     return events

@@ -61,6 +61,10 @@ class RoundedCone:
             return math.sqrt(max(0.0, 2.0 * R * depth - depth * depth))
         return (depth - R) * math.tan(th) + R / math.cos(th)
 
+    def backing_gap(self, rho, zeta, ops=UFL):
+        """No backing: None (see :class:`Backed`)."""
+        return None
+
 
 @dataclass(frozen=True)
 class Frustum:
@@ -91,23 +95,71 @@ class Frustum:
     def contact_radius_at(self, depth: float) -> float:
         return self.tip_radius + depth * math.tan(self.half_angle)
 
+    def backing_gap(self, rho, zeta, ops=UFL):
+        """No backing: None (see :class:`Backed`)."""
+        return None
 
-def make_needle(needle) -> RoundedCone | Frustum:
-    """Shape from a :class:`skinfem.scene.Needle`."""
+
+@dataclass(frozen=True)
+class Backed:
+    """A needle on its patch's backing: the union of the needle and a rigid plate whose flat face, a disk of
+    ``radius`` about the needle axis (a strip of half-width ``radius`` in plane strain), lies in the plane through
+    the needle's base (``length`` above the tip). The skin's top meets it once the needle is in to its base: what
+    ends a real insertion."""
+
+    needle: RoundedCone | Frustum
+    radius: float
+
+    @property
+    def length(self) -> float:
+        return self.needle.length
+
+    @property
+    def tip_radius(self) -> float:
+        return self.needle.tip_radius
+
+    def backing_gap(self, rho, zeta, ops=UFL):
+        """Signed distance from the plate (mm, > 0 outside): from its face below the disk, from its rim below and
+        beside it, from the nearer of its face and side inside it."""
+        below, side = self.needle.length - zeta, rho - self.radius
+        rim = ops.sqrt(side**2 + below**2 + 1e-18)
+        outside = ops.where(ops.lt(side, 0.0), below, rim)
+        return ops.where(ops.gt(below, 0.0), outside, ops.max(below, side))
+
+    def sdf(self, rho, zeta, ops=UFL, r2=None):
+        return ops.min(self.needle.sdf(rho, zeta, ops=ops, r2=r2), self.backing_gap(rho, zeta, ops=ops))
+
+    def outline(self, n: int = 400) -> np.ndarray:
+        return self.needle.outline(n)
+
+    def contact_radius_at(self, depth: float) -> float:
+        return self.needle.contact_radius_at(depth)
+
+
+Shape = RoundedCone | Frustum | Backed
+
+
+def make_needle(needle) -> Shape:
+    """Shape from a :class:`skinfem.scene.Needle` (on its backing if the scene has one)."""
     if needle.shape == "frustum":
-        return Frustum(needle.tip_radius_mm, needle.base_radius_mm, needle.length_mm)
-    return RoundedCone(needle.tip_radius_mm, needle.base_radius_mm, needle.length_mm)
+        shape: RoundedCone | Frustum = Frustum(needle.tip_radius_mm, needle.base_radius_mm, needle.length_mm)
+    else:
+        shape = RoundedCone(needle.tip_radius_mm, needle.base_radius_mm, needle.length_mm)
+    return Backed(shape, needle.backing_radius_mm) if needle.backing_radius_mm is not None else shape
+
+
+def needle_coordinates(x, tip_height, kind: str, ops=UFL):
+    """(rho, zeta, rho^2) of the current points ``x`` (2D (r|x, z) or 3D (x, y, z)) for the needle whose tip is at
+    height ``tip_height`` on the axis."""
+    if kind == "3d":
+        r2 = x[0] ** 2 + x[1] ** 2
+        return ops.sqrt(r2 + 1e-18), x[2] - tip_height, r2
+    rho = x[0] if ops is UFL else np.abs(x[0])
+    return rho, x[1] - tip_height, rho * rho
 
 
 def signed_distance(shape, x, tip_height, kind: str, ops=UFL):
     """Signed distance of the current points ``x`` (2D (r|x, z) or 3D (x, y, z)) from the needle whose tip is at
     height ``tip_height`` on the axis."""
-    if kind == "3d":
-        r2 = x[0] ** 2 + x[1] ** 2
-        rho = ops.sqrt(r2 + 1e-18)
-        zeta = x[2] - tip_height
-    else:
-        rho = x[0] if ops is UFL else np.abs(x[0])
-        r2 = rho * rho
-        zeta = x[1] - tip_height
+    rho, zeta, r2 = needle_coordinates(x, tip_height, kind, ops)
     return shape.sdf(rho, zeta, ops=ops, r2=r2)

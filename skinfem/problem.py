@@ -352,6 +352,11 @@ class Problem:
             density = density + self.friction.needle_force_density(w)
         return self.on_surface(density)
 
+    def backing_force_form(self, w):
+        """Axial force on the patch's backing (N, + = resisting insertion), part of :meth:`force_form`'s contact
+        force (0 without a backing)."""
+        return self.on_surface(self.contact.backing_force_density(self.kin.position(w), self.axis))
+
     def contact_area_form(self, w):
         g = self.contact.gap(self.kin.position(w))
         return self.on_surface(ufl.conditional(ufl.lt(g, 0.0), 1.0, 0.0))

@@ -339,6 +339,11 @@ class Needle(_Strict):
     """Needle length (mm)."""
     initial_gap_mm: float = Field(default=0.0, ge=0.0, le=1.0)
     """Height of the tip above the skin at t = 0 (mm)."""
+    backing_radius_mm: float | None = Field(default=None, gt=0.0, le=50.0)
+    """The patch backing the needle stands on: a rigid flat disk of this radius (mm; a strip of this half-width in
+    plane strain) through the needle's base, length_mm above the tip, moving with it; the skin's top meets it once
+    the needle is in to its base. Its force is part of the needle force, and apart in ``backing_force_N``. None:
+    no backing."""
     material: Literal["stainless-steel", "silicon", "PLA", "PGA", "PVP", "CMC"] | None = None
     """The needle's material, for its safety margins in the run summary (skinfem.buckling); none: every one."""
     youngs_modulus_GPa: float | None = Field(default=None, gt=0.0, le=1500.0)
@@ -355,6 +360,9 @@ class Needle(_Strict):
                 f"it for a rounded-cone: a cylinder with a hemispherical tip)")
         if self.shape == "rounded-cone" and self.length_mm <= self.tip_radius_mm * 1.01:
             raise ValueError(f"length_mm = {self.length_mm} must exceed the tip radius {self.tip_radius_mm}")
+        if self.backing_radius_mm is not None and self.backing_radius_mm <= self.base_radius_mm:
+            raise ValueError(f"backing_radius_mm = {self.backing_radius_mm} must be > base_radius_mm = "
+                             f"{self.base_radius_mm} (the backing holds the needle's base)")
         own = [k for k in ("youngs_modulus_GPa", "compressive_strength_MPa") if getattr(self, k) is not None]
         if len(own) == 1 and self.material is None:
             raise ValueError(f"{own[0]} without the other or a material: give both, or a material to complete it")
@@ -627,9 +635,10 @@ class Scene(_Strict):
         end_travel = motion.max_travel - needle.initial_gap_mm
         if end_travel >= depth:
             raise ValueError(f"motion: final tip travel {end_travel:.4g} mm must be < skin depth {depth:.4g} mm")
-        if end_travel >= needle.length_mm:
+        if end_travel >= needle.length_mm and needle.backing_radius_mm is None:
             raise ValueError(f"motion: final tip travel {end_travel:.4g} mm must be < needle.length_mm = "
-                             f"{needle.length_mm} (the needle's base would enter the skin)")
+                             f"{needle.length_mm} (the needle's base would enter the skin; needle.backing_radius_mm "
+                             f"models the patch backing that meets it)")
         if needle.base_radius_mm >= skin.radius_mm:
             raise ValueError(f"needle.base_radius_mm = {needle.base_radius_mm} must be < skin.radius_mm = "
                              f"{skin.radius_mm}")
@@ -644,6 +653,9 @@ class Scene(_Strict):
                              f"finer than sensible (>= {1e-4 * skin.radius_mm:.3g} mm = 1e-4 x skin radius)")
         if min(layer.thickness_mm for layer in skin.layers) < mesh.h_path:
             raise ValueError(f"mesh: size at the path {mesh.h_path:.4g} mm exceeds the thinnest layer")
+        if self.needle.backing_radius_mm is not None and self.needle.backing_radius_mm > skin.radius_mm:
+            raise ValueError(f"needle.backing_radius_mm = {self.needle.backing_radius_mm} must be <= skin.radius_mm = "
+                             f"{skin.radius_mm} (a backing wider than the modelled skin would press its fixed side)")
         if self.cohesive.radius_mm > skin.radius_mm:
             raise ValueError(f"cohesive.radius_mm = {self.cohesive.radius_mm} must be <= skin.radius_mm = "
                              f"{skin.radius_mm} (equal: the whole symmetry plane)")

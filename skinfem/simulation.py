@@ -112,6 +112,8 @@ class Monitor:
         msh = problem.model.mesh
         self.force = dolfinx.fem.form(problem.force_form(w))
         self.area = dolfinx.fem.form(problem.contact_area_form(w))
+        backed = problem.scene.needle.backing_radius_mm is not None
+        self.backing = dolfinx.fem.form(problem.backing_force_form(w)) if backed else None
         v = ufl.TestFunction(problem.V)
         f_int = ufl.derivative(problem.elastic_energy(problem.u), problem.u, v)
         if problem.cracks:
@@ -316,8 +318,8 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     monitor = Monitor(problem, w)
     names = problem.model.layer_names
     columns = (["time_s", "balance_time_s", "needle_travel_mm", "needle_depth_mm", "reaction_force_N",
-                "support_reaction_N", "friction_force_N", "contact_area_mm2", "max_penetration_mm",
-                "tip_below_deformed_surface_mm", "surface_dimple_mm", "tip_layer"]
+                "support_reaction_N", "friction_force_N", "backing_force_N", "contact_area_mm2",
+                "max_penetration_mm", "tip_below_deformed_surface_mm", "surface_dimple_mm", "tip_layer"]
                + [f"max_von_mises_MPa_{n}" for n in names]
                + ["min_det_F", "crack_area_mm2", "crack_through_mm", "crack_failed_depth_mm", "crack_damaged_depth_mm",
                   "crack_damaged_radius_mm", "crack_lead_mm",
@@ -388,6 +390,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
                    support_reaction_N=k * monitor.support_reaction(),
                    contact_area_mm2=k * assemble_scalar(monitor.area),
                    friction_force_N=k * problem.friction.force(w) if problem.friction is not None else 0.0,
+                   backing_force_N=k * assemble_scalar(monitor.backing) if monitor.backing is not None else 0.0,
                    max_penetration_mm=problem.max_penetration(w))
         rim, material = problem.surface_and_tip(w)
         tip_z = scene.needle.initial_gap_mm - travel

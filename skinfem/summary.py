@@ -44,6 +44,8 @@ def summarise(scene, rows: list[dict], events: list, wall_s: float, dofs: int, n
     if "epidermis_puncture" in by:
         out.update(puncture_time_s=by["epidermis_puncture"].time_s,
                    puncture_travel_mm=by["epidermis_puncture"].needle_travel_mm)
+    if "backing_contact" in by:
+        out.update(backing_travel_mm=by["backing_contact"].needle_travel_mm)
     out["per_mm"] = scene.skin.model == "plane-strain"
     if not out["per_mm"]:
         shape = make_needle(scene.needle)
@@ -71,6 +73,8 @@ def markdown(s: dict) -> str:
     lines += [f"- Travel {1e3 * s['travel_mm']:.1f} um; tip {1e3 * s['tip_depth_mm']:.1f} um below the undeformed "
               f"surface; cut (crack from the surface) {1e3 * s['cut_depth_mm']:.1f} um, "
               f"{100 * s['inserted_fraction']:.0f} % of the needle's length.",
+              *([f"- The skin's top met the patch backing at {1e3 * s['backing_travel_mm']:.1f} um of travel (the "
+                 "needle in to its base)."] if "backing_travel_mm" in s else []),
               f"- Largest needle force {1e3 * s['largest_force_N']:.4g} mN{per} at "
               f"{1e3 * s['largest_force_travel_mm']:.1f} um of travel.",
               "- Largest von Mises stress: " + ", ".join(f"{k} {v:.3g} MPa" for k, v in s["max_stress_MPa"].items())

@@ -118,6 +118,9 @@ DICTS = [
     ({"skin": {"layers": [layer()["skin"]["layers"][0]] * 2}}, ["layer names ['a', 'a'] must be unique"]),
     # sections that do not fit together
     ({"needle": {"base_radius_mm": 0.5}}, ["needle.base_radius_mm = 0.5 must be < skin.radius_mm = 0.3"]),
+    ({"needle": {"backing_radius_mm": 0.05}}, ["backing_radius_mm = 0.05 must be > base_radius_mm = 0.1"]),
+    ({"needle": {"backing_radius_mm": 0.4}}, ["needle.backing_radius_mm = 0.4 must be <= skin.radius_mm = 0.3"]),
+    ({"needle": {"backing_radius_mm": -1.0}}, ["needle.backing_radius_mm", "greater than 0"]),
     ({"solver": {"dt_min_s": 0.1, "dt_max_s": 0.01}}, ["solver.dt_min_s = 0.1 must be < dt_max_s = 0.01"]),
     ({"needle": {"length_mm": 0.01}}, ["length_mm = 0.01 must exceed the tip radius"]),
     ({"cohesive": {"depth_mm": 5.0}}, ["cohesive.depth_mm = 5.0 must be <= skin depth"]),
