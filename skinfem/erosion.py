@@ -115,6 +115,10 @@ class CoreErosion:
         nf = msh.topology.index_map(tdim - 1).size_local + msh.topology.index_map(tdim - 1).num_ghosts
         self._top = np.zeros(nf, dtype=bool)
         self._top[top_facets] = True
+        # the facets a hole can expose: those of the core's cells (the needle's contact is integrated there only)
+        core_all = np.concatenate([cell_tags.find(tag) for tag, _, _ in density]).astype(np.int32)
+        facets = np.unique(self._c2f[core_all].ravel()).astype(np.int32)
+        self.core_facets = dolfinx.mesh.meshtags(msh, tdim - 1, facets, np.full(facets.size, 1, dtype=np.int32))
 
     def _assemble(self, form) -> np.ndarray:
         assemble_vector(self._vec, form)

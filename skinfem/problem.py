@@ -67,7 +67,10 @@ class Problem:
         # different rules, one of them custom: measured, so each facet set keeps one rule).
         self.ds_top = self.ds(FACETS["top"], metadata={"quadrature_degree": 2 * deg + 2})
         self.ds_contact = sum((c.ds for c in self.cracks), self.ds_top)
-        self.dS_exposed = ufl.Measure("dS", domain=msh, metadata={"quadrature_degree": 2 * deg + 2})
+        # the interior facets a consumed core's hole can expose: those of the core's cells
+        self.dS_exposed = (ufl.Measure("dS", domain=msh, metadata={"quadrature_degree": 2 * deg + 2},
+                                       subdomain_data=self.erosion.core_facets)(1)
+                           if self.erosion is not None else None)
         self.bcs = self._boundary_conditions()
         mu_f = scene.contact.friction_coefficient
         self.friction = (CoulombFriction(self.contact, mu_f, scene.friction_slip(), self.V, self.kin.position,
