@@ -14,7 +14,8 @@ EXAMPLES = sorted(p.name for p in (REPO / "demos").glob("*.py") if "# %% [markdo
 
 
 def test_the_examples_are_there():
-    assert {"indentation.py", "puncture.py", "puncture_3d.py", "tip_radius.py", "impact_applicator.py"} <= set(EXAMPLES)
+    assert {"indentation.py", "puncture.py", "puncture_3d.py", "tip_radius.py", "impact_applicator.py",
+            "deep_insertion.py"} <= set(EXAMPLES)
 
 
 @pytest.mark.parametrize("name", EXAMPLES)

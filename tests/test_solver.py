@@ -3,6 +3,11 @@ and divergence raises SolverError naming PETSc's reason and where the residual i
 
 from __future__ import annotations
 
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
 import dolfinx
 import numpy as np
 import pytest
@@ -138,3 +143,22 @@ def test_an_exception_in_a_callback_is_raised_as_itself(where):
             assert err.value is raised
         setattr(s, name, base)  # the solver is usable again: the fault belonged to that solve
         assert s.solve().reason.startswith("CONVERGED")
+
+
+def test_a_fault_on_one_rank_ends_the_solve_on_every_rank(tmp_path):
+    """With two ranks, an exception in one rank's local assembly work (the material points) is raised on both, not
+    left with the other waiting in the assembly's communication: an arithmetic one is a domain error on both; any
+    other comes out as itself on its rank and as a RankFault naming it on the other. Both solve again after."""
+    if shutil.which("mpirun") is None:
+        pytest.fail("mpirun not found: the environment (env/packages.txt) installs openmpi-bin")
+    script = Path(__file__).resolve().parent / "rank_fault.py"
+    p = subprocess.run(["mpirun", "-n", "2", sys.executable, str(script), str(tmp_path)], capture_output=True,
+                       text=True, timeout=180)  # a rank left waiting would hang: the timeout fails the test
+    assert p.returncode == 0, p.stderr[-2000:]
+    lines = sorted(line for r in (0, 1) for line in (tmp_path / f"rank{r}.txt").read_text().splitlines())
+    assert len(lines) == 4, lines
+    again = "; again CONVERGED"
+    assert lines[0].startswith("rank 0 KeyError: RankFault on rank 1: KeyError: 'a fault'" + again)
+    assert lines[1].startswith("rank 0 ZeroDivisionError: SolverError DIVERGED_FUNCTION_DOMAIN" + again)
+    assert lines[2].startswith("rank 1 KeyError: KeyError 'a fault'" + again)
+    assert lines[3].startswith("rank 1 ZeroDivisionError: SolverError DIVERGED_FUNCTION_DOMAIN" + again)
