@@ -102,10 +102,13 @@ class CoreErosion:
         self._trial = np.zeros(0, dtype=np.int32)  # this rank's cells eroded on trial (griffith)
         self.trial_cost = 0.0  # Gc dA of the trial (mJ, all ranks)
         self.eroded_energy = 0.0  # mJ, of the modelled body
-        # cell geometry for the depths: reference vertex coordinates of each local cell
+        # cell geometry for the depths: reference vertex coordinates of each local cell (2D: r | x, z; 3D: x, y, z)
         x = msh.geometry.x[msh.geometry.dofmap[:n_local]]
-        self._r_min, self._r_max = x[:, :, 0].min(axis=1), x[:, :, 0].max(axis=1)
-        self._z_top, self._bottom = 0.0 - x[:, :, 1].max(axis=1), 0.0 - x[:, :, 1].min(axis=1)  # depths (mm)
+        gdim = msh.geometry.dim
+        r = np.hypot(x[:, :, 0], x[:, :, 1]) if gdim == 3 else x[:, :, 0]
+        z = x[:, :, gdim - 1]
+        self._r_min, self._r_max = r.min(axis=1), r.max(axis=1)
+        self._z_top, self._bottom = 0.0 - z.max(axis=1), 0.0 - z.min(axis=1)  # depths (mm)
         self._axis = np.flatnonzero(self._r_min < 1e-9 * max(1.0, float(np.abs(x).max())))
         self._axis = np.intersect1d(self._axis, self.core)
         # the front: a core cell can erode once one of its facets bounds the hole (or is the top surface)

@@ -314,8 +314,8 @@ class Cohesive(_Strict):
     """Per-layer fracture properties by layer name."""
     mechanism: Literal["auto", "crack-planes", "consumed-core"] = "auto"
     """How the path fails: 'crack-planes' (cohesive cracks on the symmetry planes), 'consumed-core' (the cells
-    within radius_mm of the path eroded: the axisymmetric cylinder's core, the plane-strain strip |x| < radius_mm),
-    'auto' (the core in axisymmetry, crack planes otherwise)."""
+    within radius_mm of the path eroded: the cylinder's core, axisymmetric or 3D, the plane-strain strip
+    |x| < radius_mm), 'auto' (the core in axisymmetry, crack planes otherwise)."""
     core_criterion: Literal["local", "griffith"] = "local"
     """Consumed core: 'local' (energy density) or 'griffith' (energy release)."""
     notch_depth_mm: float = Field(default=0.0, ge=0.0, le=800.0)
@@ -666,9 +666,6 @@ class Scene(_Strict):
             if mechanism == "crack-planes" and skin.model == "axisymmetric":
                 raise ValueError("cohesive.mechanism = 'crack-planes' needs a symmetry plane: the axisymmetric model "
                                  "has none (its path fails as a consumed core)")
-            if mechanism == "consumed-core" and skin.model not in ("axisymmetric", "plane-strain"):
-                raise ValueError(f"cohesive.mechanism = 'consumed-core' acts in the axisymmetric and plane-strain "
-                                 f"models, not in skin.model = {skin.model!r}")
             core = self.consumes_core  # the fields below: those of the consumed core, or of the crack planes
             unused = ["normal_strength_MPa", "normal_toughness_J_per_m2"] if core else ["shear_toughness_J_per_m2"]
             why = "its consumed core uses the shear toughness only" if core else "a symmetry-plane crack is pure mode I"
@@ -682,6 +679,10 @@ class Scene(_Strict):
                     raise ValueError(f"cohesive.core_criterion = 'griffith' acts on a consumed core only (the "
                                      f"axisymmetric model, or cohesive.mechanism = 'consumed-core'), not on the "
                                      f"crack planes of skin.model = {skin.model!r}")
+                if skin.dim == 3:
+                    raise ValueError(f"cohesive.core_criterion = 'griffith' acts in the axisymmetric and plane-strain "
+                                     f"models, not in skin.model = {skin.model!r} (its trial erosions, relaxation "
+                                     f"solves of the whole body, are not verified in 3D): use 'local'")
                 if self.solver.analysis not in ("auto", "hybrid"):
                     raise ValueError(f"cohesive.core_criterion = 'griffith' needs solver.analysis = 'hybrid' or "
                                      f"'auto' (its trial erosions are static energy balances), not "
@@ -749,12 +750,12 @@ class Scene(_Strict):
 
     def erosion_energy_density(self, layer: str) -> float:
         """The consumed core's critical strain energy density in the named layer (MPa): Gc times the wall a unit
-        volume of the core opens, 2 Gc / Rc for the axisymmetric core, Gc / Rc for the plane-strain strip, with
+        volume of the core opens, 2 Gc / Rc for a cylinder (axisymmetric, 3D), Gc / Rc for the plane-strain strip, with
         Gc its shear toughness (N/mm) and Rc the cohesive radius (mm): see :mod:`skinfem.erosion`."""
         own = self.cohesive.layers.get(layer)
         G = (own.shear_toughness_J_per_m2 if own and own.shear_toughness_J_per_m2
              else self.cohesive.shear_toughness_J_per_m2)
-        walls = 2.0 if self.skin.model == "axisymmetric" else 1.0
+        walls = 1.0 if self.skin.model == "plane-strain" else 2.0  # wall per volume: 1 / Rc (strip), 2 / Rc (cylinder)
         return walls * 1e-3 * G / self.cohesive.radius_mm
 
     def layer_laws(self) -> list[tuple[float, object]]:

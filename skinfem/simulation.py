@@ -184,8 +184,8 @@ class Monitor:
         # the crack surface of the whole body: each modelled face is half of its crack plane's (the plane-strain
         # slab and the half model hold a whole crack face: replicas 2; a quarter holds half of each: replicas 4)
         area = 0.5 * self.p.model.replicas * sum(assemble_scalar(f) for f in self.failed)
-        if self.hole is not None:  # the hole's surface is the whole crack surface (a body of revolution)
-            area += assemble_scalar(self.hole)
+        if self.hole is not None:  # the hole's walls and floor: the whole crack surface (x2 for the strip's mirror)
+            area += self.p.model.replicas * assemble_scalar(self.hole)
         out = dict(crack_area_mm2=area, crack_through_mm=0.0, crack_failed_depth_mm=0.0, crack_damaged_depth_mm=0.0,
                    crack_damaged_radius_mm=0.0, crack_lead_mm=np.nan)
         tol = 0.1 * self.p.scene.mesh.h_path

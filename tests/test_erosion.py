@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import pytest
 from conftest import run_once
 
 SCENE = Path(__file__).resolve().parent.parent / "demos" / "paper.toml"
@@ -96,6 +97,7 @@ def test_plane_strain_strip_is_consumed_from_the_surface_down_within_it():
         assert r["crack_damaged_radius_mm"] <= scene.cohesive.radius_mm + 1e-12
         stored = r["elastic_energy_mJ"] + r["contact_energy_mJ"] + r["eroded_energy_mJ"]
         assert r["external_work_mJ"] >= stored - 1e-3 * abs(r["external_work_mJ"])
+        assert r["crack_area_mm2"] >= 2.0 * r["crack_through_mm"]  # the blade's hole has two walls (mm^2 per mm)
     assert rows[-1]["crack_through_mm"] > 2.0 * h
 
 
@@ -118,3 +120,31 @@ def test_the_nodes_only_eroded_cells_hold_are_not_the_surface():
     u.x.array.reshape(-1, problem.gdim)[drifting, -1] = -0.08
     rim, below = problem.surface_and_tip(u)
     assert abs(rim) < 1e-12 and below > 0.0  # the hole's rim, and the floor of living cells under the tip
+
+
+def test_the_3d_quarter_core_erodes_as_the_axisymmetric_one():
+    """``cohesive.mechanism = 'consumed-core'`` in the 3D quarter model erodes the cylinder's core at the same
+    2 Gc / Rc as the axisymmetric model: with a toughness low enough (2 J/m^2) for the paper's epidermis to reach it
+    within 8 um, the two models agree before it (3 %, their known mesh difference), erode first at the same step
+    and by the same energy (within 10 %), the hole from the surface down within the core; no energy is created."""
+    common = COARSE + ["cohesive.enabled=true", "cohesive.shear_toughness_J_per_m2=2.0",
+                       "motion.final_depth_mm=0.014"]
+    _, axi = run_once(SCENE, common)
+    scene, quarter = run_once(SCENE, common + ['skin.model="quarter"', 'cohesive.mechanism="consumed-core"',
+                                               "mesh.size_far_mm=0.1", "mesh.fine_radius_mm=0.04"])
+    assert math.isclose(scene.erosion_energy_density("epidermis"), 2 * 2e-3 / 0.025)
+    first = [next(i for i, r in enumerate(run.rows) if r["eroded_energy_mJ"] > 0.0) for run in (axi, quarter)]
+    assert first[0] == first[1]
+    a, q = axi.rows[first[0]], quarter.rows[first[1]]
+    assert q["needle_travel_mm"] == pytest.approx(a["needle_travel_mm"], rel=1e-9)
+    assert q["eroded_energy_mJ"] == pytest.approx(a["eroded_energy_mJ"], rel=0.10)
+    for ra, rq in zip(axi.rows[: first[0]], quarter.rows):
+        if ra["needle_travel_mm"] >= 0.001:
+            assert rq["reaction_force_N"] == pytest.approx(ra["reaction_force_N"], rel=0.03)
+    h = scene.mesh.h_path
+    for r in quarter.rows[first[1]:]:
+        assert r["crack_failed_depth_mm"] - 2.0 * h <= r["crack_through_mm"] <= r["crack_failed_depth_mm"] + 1e-12
+        assert r["crack_damaged_radius_mm"] <= scene.cohesive.radius_mm + 1e-12
+        stored = r["elastic_energy_mJ"] + r["contact_energy_mJ"] + r["eroded_energy_mJ"]
+        assert r["external_work_mJ"] >= stored - 1e-3 * abs(r["external_work_mJ"])
+    assert quarter.rows[-1]["crack_through_mm"] > h

@@ -54,8 +54,6 @@ DICTS = [
     ({"cohesive": {"notch_depth_mm": -0.01}}, ["cohesive.notch_depth_mm = -0.01", "greater than or equal to 0"]),
     ({"cohesive": {"enabled": True, "mechanism": "crack-planes"}},
      ["cohesive.mechanism = 'crack-planes'", "axisymmetric model has none"]),
-    ({"skin": {"model": "quarter"}, "cohesive": {"enabled": True, "mechanism": "consumed-core"}},
-     ["cohesive.mechanism = 'consumed-core'", "axisymmetric and plane-strain", "'quarter'"]),
     ({"cohesive": {"mechanism": "erosion"}}, ["cohesive.mechanism = 'erosion'", "'crack-planes'"]),
     ({"needle": {"shape": "frustum", "base_radius_mm": 0.02}}, ["tip_radius_mm = 0.02 must be < base_radius_mm"]),
     ({"solver": {"max_iterations": 25.0}}, ["solver.max_iterations = 25.0", "valid integer"]),
@@ -118,6 +116,9 @@ DICTS = [
     ({"skin": {"layers": [layer()["skin"]["layers"][0]] * 2}}, ["layer names ['a', 'a'] must be unique"]),
     # sections that do not fit together
     ({"needle": {"base_radius_mm": 0.5}}, ["needle.base_radius_mm = 0.5 must be < skin.radius_mm = 0.3"]),
+    ({"skin": {"model": "quarter"}, "cohesive": {"enabled": True, "mechanism": "consumed-core",
+                                                 "core_criterion": "griffith"}},
+     ["cohesive.core_criterion = 'griffith' acts in the axisymmetric and plane-strain", "'quarter'"]),
     ({"needle": {"backing_radius_mm": 0.05}}, ["backing_radius_mm = 0.05 must be > base_radius_mm = 0.1"]),
     ({"needle": {"backing_radius_mm": 0.4}}, ["needle.backing_radius_mm = 0.4 must be <= skin.radius_mm = 0.3"]),
     ({"needle": {"backing_radius_mm": -1.0}}, ["needle.backing_radius_mm", "greater than 0"]),

@@ -33,7 +33,8 @@ def test_demo_scenes_validate_and_round_trip(tmp_path):
         s = load_scene(path)
         again = tmp_path / path.name
         again.write_text(s.to_toml())
-        assert load_scene(again) == s
+        # scene.toml writes a library set's layers out in full: the same skin, without the set's name as a label
+        assert load_scene(again) == s.model_copy(update={"skin": s.skin.model_copy(update={"layer_set": None})})
 
 
 def test_motion_travel_is_continuous_and_invertible():
