@@ -7,8 +7,10 @@
   (``crack_through_mm``: past the onset of softening, or held open by the needle, on the needle's path), with
   the force at that step and the peak force before it (the insertion force);
 - ``first_force_drop``: the first step whose force is >= 10 % below the largest force so far;
-- ``dermis_entry``: the first step with the epidermis punctured and the tip in the next layer, the material just
-  below it on the axis in the current configuration (the epidermis carried down ahead of the tip delays it);
+- ``dermis_entry``: the first step with the epidermis punctured and the tip in the dermis — the layer named
+  ``dermis`` if the skin has one (a skin with a stratum corneum and a viable epidermis above it), else the layer
+  below the top one — by the material just below it on the axis in the current configuration (the epidermis
+  carried down ahead of the tip delays it);
 - ``deepest``: the deepest tip position reached (and its layer).
 - ``<layer>_cut_through`` (with the layers given): the first step at which the crack (or hole) on the path, from
   the surface down without a gap, reaches that layer's bottom in the undeformed configuration;
@@ -70,7 +72,10 @@ def detect(rows: list[dict], top_thickness_mm: float, edge_mm: float | None = No
         before = max(rows[: through + 1], key=lambda r: r["reaction_force_N"])
         events.append(_event("insertion_force", before))
         events.append(_event("epidermis_puncture", rows[through]))
-        if top_layer is not None and "tip_layer" in rows[0]:
+        names = [name for name, _ in layers or []]
+        if "dermis" in names[1:] and "tip_layer" in rows[0]:
+            entry = next((r for r in rows[through:] if r["tip_layer"] in names[names.index("dermis"):]), None)
+        elif top_layer is not None and "tip_layer" in rows[0]:
             entry = next((r for r in rows[through:] if r["tip_layer"] not in (top_layer, "above")), None)
         else:
             entry = next((r for r in rows[through:] if r["needle_depth_mm"] > top_thickness_mm), None)

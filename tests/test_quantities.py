@@ -69,3 +69,4 @@ def test_each_layer_gets_its_cut_through_and_tip_entry():
     assert "dermis_cut_through" not in found and "tip_in_sc" not in found
     assert found["tip_in_ve"].time_s == 0.03 and found["tip_in_dermis"].time_s == 0.05
     assert found["epidermis_puncture"].time_s == found["sc_cut_through"].time_s  # the top layer's, by its old name
+    assert found["dermis_entry"].time_s == found["tip_in_dermis"].time_s  # the dermis, not the layer under the top
