@@ -9,8 +9,10 @@
 # when does the tip reach the dermis, is the dermis cut, what force does the applicator need over the stroke, and
 # how much of it is friction?
 #
-# Units: mm, N, MPa, s. The full run takes 40-60 min on one core (`docs/findings/deep.md` has its numbers);
-# `SKINFEM_QUICK=1`: the first 30 um, a check of the pipeline in seconds.
+# Units: mm, N, MPa, s. The full run takes more than an hour on one core and, as measured so far, stops near
+# 590 um of travel where the cone's flank pinches the hole's wall into the needle (`docs/findings/deep.md` has its
+# numbers); a stopped run is an answer too, and what it measured is read below. `SKINFEM_QUICK=1`: the first
+# 30 um, a check of the pipeline in seconds.
 
 # %%
 import os
@@ -41,7 +43,13 @@ show([(layer.name, layer.thickness_mm) for layer in scene.skin.layers])
 # (`skinfem run demos/deep_insertion.toml --out DIR --resume` continues a stopped one).
 
 # %%
-result = skinfem.simulate(scene, out, overwrite=True)
+from skinfem.simulation import RunError  # noqa: E402
+
+try:
+    result = skinfem.simulate(scene, out, overwrite=True)
+except RunError as stopped:  # it says where and why; the history up to there is the measurement
+    show(stopped)
+    result = stopped.result
 
 # %% [markdown]
 # ## What the skin did
@@ -86,4 +94,5 @@ if MPI.COMM_WORLD.rank == 0:
     bx.legend()
     fig.tight_layout()
     fig.savefig(out / "stroke.png", dpi=120)
-show((out / "summary.md").read_text())
+if (out / "summary.md").exists():
+    show((out / "summary.md").read_text())
