@@ -42,8 +42,11 @@ def summarise(scene, rows: list[dict], events: list, wall_s: float, dofs: int, n
         e = by["insertion_force"]
         out.update(breakthrough_force_N=e.reaction_force_N, breakthrough_travel_mm=e.needle_travel_mm)
     if "epidermis_puncture" in by:
-        out.update(puncture_time_s=by["epidermis_puncture"].time_s,
-                   puncture_travel_mm=by["epidermis_puncture"].needle_travel_mm)
+        e = by["epidermis_puncture"]
+        out.update(puncture_time_s=e.time_s, puncture_travel_mm=e.needle_travel_mm)
+        at = next((r for r in rows if r["time_s"] == e.time_s), None)
+        if at is not None and "surface_dimple_mm" in at:
+            out["puncture_dimple_mm"] = at["surface_dimple_mm"]
     if "backing_contact" in by:
         out.update(backing_travel_mm=by["backing_contact"].needle_travel_mm)
     out["per_mm"] = scene.skin.model == "plane-strain"
@@ -68,8 +71,10 @@ def markdown(s: dict) -> str:
     else:
         lines.append(f"- The top layer ({s['top_layer']}) was not holed through in this run.")
     if "puncture_time_s" in s:
+        dimple = (f", the surface round the needle {1e3 * s['puncture_dimple_mm']:.1f} um down then"
+                  if "puncture_dimple_mm" in s else "")
         lines.append(f"- Epidermis punctured at t = {s['puncture_time_s']:.4g} s, {1e3 * s['puncture_travel_mm']:.1f} "
-                     "um of travel.")
+                     f"um of travel{dimple}.")
     lines += [f"- Travel {1e3 * s['travel_mm']:.1f} um; tip {1e3 * s['tip_depth_mm']:.1f} um below the undeformed "
               f"surface; cut (crack from the surface) {1e3 * s['cut_depth_mm']:.1f} um, "
               f"{100 * s['inserted_fraction']:.0f} % of the needle's length.",

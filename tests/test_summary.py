@@ -60,3 +60,24 @@ def test_plane_strain_summary_states_why_no_margins(tmp_path):
     skinfem.simulate(scene, tmp_path / "ps", log=lambda m: None)
     text = (tmp_path / "ps" / "summary.md").read_text()
     assert "per mm of blade" in text and "not evaluated in plane strain" in text
+
+
+def test_summary_gives_the_surface_dimple_at_puncture():
+    """The puncture line names the travel of the epidermis puncture and the surface dimple of that very row."""
+    from skinfem import events
+    from skinfem.summary import markdown, summarise
+
+    scene = skinfem.load(None, motion={"final_depth_mm": 0.05})
+
+    def row(t, cut, dimple, force):
+        r = dict(time_s=t, needle_travel_mm=t, needle_depth_mm=t, reaction_force_N=force, crack_through_mm=cut,
+                 surface_dimple_mm=dimple, tip_layer="epidermis")
+        r.update({f"max_von_mises_MPa_{layer.name}": 1.0 for layer in scene.skin.layers})
+        return r
+    top = scene.skin.layers[0].thickness_mm
+    rows = [row(0.01, 0.0, 0.004, 1e-3), row(0.02, 0.0, 0.009, 2e-3), row(0.03, top, 0.0123, 1e-3),
+            row(0.04, top, 0.011, 1.5e-3)]
+    found = events.detect(rows, top)
+    s = summarise(scene, rows, found, 1.0, 100, 10, "energy: fine")
+    assert s["puncture_travel_mm"] == 0.03 and s["puncture_dimple_mm"] == 0.0123
+    assert "30.0 um of travel, the surface round the needle 12.3 um down then" in markdown(s)
