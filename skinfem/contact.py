@@ -44,10 +44,7 @@ class PenaltyContact:
         gp = self.shape.backing_gap(rho, zeta)
         if gp is None:
             return ufl.as_ufl(0.0)
-        g = self.gap(x)
-        xv = ufl.variable(x)
-        n = ufl.diff(signed_distance(self.shape, xv, self.tip_height, self.kind), xv)
-        return -self.penalty * ufl.conditional(ufl.And(ufl.lt(gp, 0.0), ufl.le(gp, g)), -gp, 0.0) * n[axis]
+        return ufl.conditional(ufl.le(gp, self.gap(x)), self.needle_force_density(x, axis), 0.0)
 
     def needle_force_density(self, x, axis: int):
         """Axial force on the needle per reference area (+ = pushing the needle back up)."""

@@ -86,8 +86,8 @@ class CoreErosion:
         n_local = msh.topology.index_map(tdim).size_local
         q = ufl.TestFunction(DG0)
         dx = ufl.Measure("dx", domain=msh, subdomain_data=cell_tags, metadata={"quadrature_degree": degree})
-        self.core = np.concatenate([cell_tags.find(tag) for tag, _, _ in density]).astype(np.int32)
-        self.core = self.core[self.core < n_local]
+        core_all = np.concatenate([cell_tags.find(tag) for tag, _, _ in density]).astype(np.int32)  # ghosts too
+        self.core = core_all[core_all < n_local]
         self.critical = np.full(n_local, np.inf)
         for tag, _, Wc in density:
             cells = cell_tags.find(tag)
@@ -119,7 +119,6 @@ class CoreErosion:
         self._top = np.zeros(nf, dtype=bool)
         self._top[top_facets] = True
         # the facets a hole can expose: those of the core's cells (the needle's contact is integrated there only)
-        core_all = np.concatenate([cell_tags.find(tag) for tag, _, _ in density]).astype(np.int32)
         facets = np.unique(self._c2f[core_all].ravel()).astype(np.int32)
         self.core_facets = dolfinx.mesh.meshtags(msh, tdim - 1, facets, np.full(facets.size, 1, dtype=np.int32))
 
