@@ -16,10 +16,12 @@ pushes the core down (Shergold & Fleck's ring crack). W_c does not depend on the
 the dissipation per unit depth once the core is consumed across its radius (the prototype that calibrated per
 cell area, Gc/h, was mesh-dependent).
 
-An eroded cell keeps no strain energy and no contact; the needle touches the surfaces that bound the living cells:
-the top surface where its cell lives and every interior facet between a living and an eroded cell (the hole's
-floor and wall). Its nodes that no living cell holds are kept in place by a linear spring of 1e-6 of the stiffest
-layer's shear modulus about the last accepted state (no singular tangent, nothing measurable on the living cells).
+An eroded cell keeps no strain energy and no contact; the needle touches the living cells: the top surface where its
+cell lives and every face of a living cell next to the hole (one with an eroded facet-neighbour): the facets between
+it and the eroded cell (the hole's floor and wall) and those it shares with the living cells beyond, which a wall
+pushed out and dragged down by a flank wider than the core turns towards the needle (docs/findings/deep.md). Its
+nodes that no living cell holds are kept in place by a linear spring of 1e-6 of the stiffest layer's shear modulus
+about the last accepted state (no singular tangent, nothing measurable on the living cells).
 Only the front erodes: a core cell with a facet on the top surface or on the hole, so the hole grows from the
 surface under the needle (the energy density under a rounded tip peaks below the surface: without the rule the core
 erodes from inside first, a void under a skin the tip then pushes in, which Newton cannot follow). Cells found past
@@ -121,6 +123,18 @@ class CoreErosion:
         # the facets a hole can expose: those of the core's cells (the needle's contact is integrated there only)
         facets = np.unique(self._c2f[core_all].ravel()).astype(np.int32)
         self.core_facets = dolfinx.mesh.meshtags(msh, tdim - 1, facets, np.full(facets.size, 1, dtype=np.int32))
+        # where the needle touches: the faces of the living cells next to the hole (a facet-neighbour eroded), the
+        # hole's walls and floor and the faces between such a cell and the next: a wall pushed out and dragged down
+        # by the needle's flank turns those to the needle (measured). Integrated over the facets of the core's cells
+        # and of their neighbours, weighted by ``near`` (DG0: 1 on those cells).
+        msh.topology.create_connectivity(tdim - 1, tdim)
+        f2c = msh.topology.connectivity(tdim - 1, tdim)
+        self._f2c_offsets, self._f2c = f2c.offsets, f2c.array
+        rim = np.unique(self._f2c[np.concatenate([np.arange(self._f2c_offsets[f], self._f2c_offsets[f + 1])
+                                                  for f in facets])]) if facets.size else facets
+        touch = np.unique(self._c2f[rim].ravel()).astype(np.int32)
+        self.contact_facets = dolfinx.mesh.meshtags(msh, tdim - 1, touch, np.full(touch.size, 1, dtype=np.int32))
+        self.near = dolfinx.fem.Function(DG0, name="near_hole")
 
     def _assemble(self, form) -> np.ndarray:
         assemble_vector(self._vec, form)
@@ -140,6 +154,10 @@ class CoreErosion:
         """``f`` on the interior facets between a living and an eroded cell (restricted from either side; a number,
         e.g. plane strain's unit weight, as it is)."""
         return abs(self.alive("+") - self.alive("-")) * ufl.as_ufl(f)("+")
+
+    def touching(self, f):
+        """``f`` on the interior facets of the living cells next to the hole (see ``near``)."""
+        return ufl.max_value(self.near("+"), self.near("-")) * ufl.as_ufl(f)("+")
 
     def living_cells(self) -> np.ndarray:
         """This rank's cells (local and ghost) that are not eroded."""
@@ -169,6 +187,7 @@ class CoreErosion:
 
     def load_state(self, state: dict) -> None:
         self.alive.x.array[:] = state["alive"].x.array
+        self._mark_near()
         self.u_ref.x.array[:] = state["u_ref"].x.array
         n_local = self.critical.size
         due = np.flatnonzero(state["pending"].x.array[self._dof[:n_local]] > 0.5).astype(np.int32)
@@ -214,6 +233,17 @@ class CoreErosion:
     def _set_alive(self, cells: np.ndarray, value: float) -> None:
         self.alive.x.array[self._dof[cells]] = value
         self.alive.x.scatter_forward()
+        self._mark_near()
+
+    def _mark_near(self) -> None:
+        """``near`` = 1 on the living local cells with an eroded facet-neighbour (ghosts from their owners)."""
+        alive = self.cell_alive()
+        dead_facets = np.zeros(self._f2c_offsets.size - 1, dtype=bool)
+        dead_facets[self._c2f[~alive]] = True
+        n_local = self.critical.size
+        near = alive[:n_local] & dead_facets[self._c2f[:n_local]].any(axis=1)
+        self.near.x.array[self._dof[:n_local]] = near.astype(float)
+        self.near.x.scatter_forward()
 
     def apply(self) -> int:
         """Erode the marked cells (the start of a step); the number eroded over all ranks."""

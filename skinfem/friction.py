@@ -4,7 +4,7 @@ Over a step the skin point at x (current position, mm) slips relative to the nee
 s = (x - x_n) - (z_tip - z_tip,n) e_z projected on the needle's tangent plane (normal n = grad g of the signed
 distance g), x_n and z_tip,n the last accepted state. The friction traction on the skin (MPa, per reference area) is
 
-    t = -mu p s / sqrt(|s|^2 + eps^2),   p = k <-g>  (the penalty contact pressure),
+    t = -mu p s / sqrt(|s|^2 + eps^2),   p  the contact pressure (:mod:`skinfem.contact`),
 
 Coulomb's law |t| <= mu p with the slip opposite to t, regularised over the slip eps (mm): a point that slips less
 than eps in a step sticks elastically (stiffness mu p / eps), one that slips much more carries mu p. It is a
@@ -48,8 +48,7 @@ class CoulombFriction:
         e = ufl.unit_vector(self.axis, len(x))
         d = x - self.position(self.u_n) - (self.contact.tip_height - self.tip_n) * e
         s = d - ufl.dot(d, n) * n
-        p = self.contact.penalty * ufl.conditional(ufl.lt(g, 0.0), -g, 0.0)
-        return s, p
+        return s, self.contact.pressure(x)
 
     def _scaled_slip(self, w):
         """mu p s / |s|_eps (MPa): minus the friction traction on the skin."""

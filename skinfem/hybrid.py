@@ -253,6 +253,9 @@ class QuasiStaticWithSnaps(Stepper):
         self.ga.v_n.x.array[:] = 0.0
         self.ga.a_n.x.array[:] = 0.0
 
+    def trial_balanced(self):
+        return self.ga.trial_balanced() if self._attempt == "dynamic" else self.u
+
     def state(self) -> dict:
         return {"static": self.qs.state(), "dynamic": self.ga.state(), "u_report": self.u_report.copy(),
                 "kind": self.kind, "snaps": self.snaps, "relaxed_kinetic": self.relaxed_kinetic,

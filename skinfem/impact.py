@@ -43,6 +43,9 @@ class NeedleImpact(Stepper):
         a_alpha = (1.0 - self.am) * self._acc(s, dt) + self.am * self.a
         return self.m * a_alpha + force - self.drive
 
+    def trial_balanced(self):
+        return self.skin.trial_balanced()
+
     def state(self) -> dict:
         return {"skin": self.skin.state(), "s": self.s, "v": self.v, "a": self.a, "s_trial": self._s_trial,
                 "k_contact": self.k_contact}

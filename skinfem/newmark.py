@@ -72,6 +72,7 @@ class GeneralizedAlpha(Stepper):
         self._momentum = dolfinx.fem.form(momentum(self.v_n)) if momentum is not None else None
         self._end_energy = dolfinx.fem.form(energy(u))
         self.u_alpha_out = dolfinx.fem.Function(V, name="displacement_alpha")
+        self._u_alpha_trial = dolfinx.fem.Function(V, name="displacement_alpha_trial")
         self._saved = [f.x.array.copy() for f in (u, self.u_n, self.v_n, self.a_n)]
 
     def initialize_acceleration(self) -> None:
@@ -103,6 +104,11 @@ class GeneralizedAlpha(Stepper):
         if self._momentum is None:
             return 0.0
         return assemble_scalar(self._momentum)
+
+    def trial_balanced(self):
+        """The trial step's alpha-level displacement (1 - af) u + af u_n."""
+        self._u_alpha_trial.x.array[:] = (1.0 - self.af) * self.u.x.array + self.af * self.u_n.x.array
+        return self._u_alpha_trial
 
     def state(self) -> dict:
         fields = {name: f.copy() for name, f in (("u", self.u), ("u_n", self.u_n), ("v_n", self.v_n),

@@ -17,7 +17,7 @@ import ufl
 from . import ogden
 from .assembly import assemble_scalar
 from .cohesive import SymmetryCrack
-from .contact import PenaltyContact
+from .contact import ContactMultiplier, PenaltyContact
 from .erosion import SCREEN, CoreErosion
 from .friction import CoulombFriction
 from .kinematics import Kinematics
@@ -41,7 +41,11 @@ class Problem:
         self.axis = self.gdim - 1
         self.tip = dolfinx.fem.Constant(msh, float(scene.needle.initial_gap_mm))
         self.shape = make_needle(scene.needle)
-        self.contact = PenaltyContact(self.shape, model.kind, scene.penalty(), self.tip)
+        augmented = scene.contact.enforcement == "augmented-lagrangian"
+        self.multiplier = (ContactMultiplier(self.V, scene.penalty(), scene.penetration_tolerance(), self._node_gaps,
+                                             self.max_penetration) if augmented else None)
+        self.contact = PenaltyContact(self.shape, model.kind, scene.penalty(), self.tip,
+                                      self.multiplier.field if self.multiplier is not None else None)
         self.q_dev = scene.mesh.quadrature_degree or max(2 * deg - 2, 1)
         reduced = scene.mesh.volumetric_integration == "reduced"
         self.q_vol = min(max(2 * deg - 2, 1), self.q_dev) if reduced else self.q_dev
@@ -67,10 +71,13 @@ class Problem:
         # different rules, one of them custom: measured, so each facet set keeps one rule).
         self.ds_top = self.ds(FACETS["top"], metadata={"quadrature_degree": 2 * deg + 2})
         self.ds_contact = sum((c.ds for c in self.cracks), self.ds_top)
-        # the interior facets a consumed core's hole can expose: those of the core's cells
-        self.dS_exposed = (ufl.Measure("dS", domain=msh, metadata={"quadrature_degree": 2 * deg + 2},
-                                       subdomain_data=self.erosion.core_facets)(1)
+        # the interior facets a consumed core's hole can expose (those of the core's cells), and those where the
+        # needle's contact acts (of the core's cells and their neighbours: see skinfem.erosion)
+        q_facet = {"quadrature_degree": 2 * deg + 2}
+        self.dS_exposed = (ufl.Measure("dS", domain=msh, metadata=q_facet, subdomain_data=self.erosion.core_facets)(1)
                            if self.erosion is not None else None)
+        self.dS_touch = (ufl.Measure("dS", domain=msh, metadata=q_facet, subdomain_data=self.erosion.contact_facets)(1)
+                         if self.erosion is not None else None)
         self.bcs = self._boundary_conditions()
         mu_f = scene.contact.friction_coefficient
         self.friction = (CoulombFriction(self.contact, mu_f, scene.friction_slip(), self.V, self.kin.position,
@@ -137,12 +144,14 @@ class Problem:
 
     def on_surface(self, density):
         """Integral over the surfaces the needle can touch of ``density`` (a UFL expression per reference area):
-        the top surface and the crack faces, or with erosion the living cells' top and the eroded hole's walls."""
+        the top surface and the crack faces, or with erosion the living cells' top and the interior faces of the living
+        cells next to the hole (its walls and floor, and the faces such a cell shares with the next: a wall dragged
+        down and pushed out by the flank turns those to the needle)."""
         if self.erosion is None:
             return density * self.w * self.ds_contact
         e = self.erosion
         return (e.alive * density * self.w * self.ds_contact
-                + e.exposed(density * self.w) * self.dS_exposed)
+                + e.touching(density * self.w) * self.dS_touch)
 
     # -- energy ---------------------------------------------------------------------------------------------------
     def layer_dx(self, i: int, degree: int):
@@ -219,6 +228,8 @@ class Problem:
             self.erosion.update(w)
         if self.visco:
             self.visco.update(self.kin.F(w))
+        if self.multiplier is not None:
+            self.multiplier.update(w)
         self._t_state = self._t_eval
 
     def state(self) -> dict:
@@ -227,7 +238,8 @@ class Problem:
         return {"tip": float(self.tip.value), "t_state": self._t_state, "t_eval": self._t_eval,
                 "cracks": [c.state() for c in self.cracks], "visco": self.visco.state(),
                 "erosion": self.erosion.state() if self.erosion is not None else None,
-                "friction": self.friction.state() if self.friction is not None else None}
+                "friction": self.friction.state() if self.friction is not None else None,
+                "multiplier": self.multiplier.state() if self.multiplier is not None else None}
 
     def load_state(self, state: dict) -> None:
         self.tip.value = state["tip"]
@@ -239,6 +251,8 @@ class Problem:
             self.erosion.load_state(state["erosion"])
         if self.friction is not None:
             self.friction.load_state(state["friction"])
+        if self.multiplier is not None:
+            self.multiplier.load_state(state["multiplier"])
 
     def erode(self, w: dolfinx.fem.Function, solver) -> bool:
         """Erode now the core's cells that the balanced state w lets go (see :mod:`skinfem.erosion`): those past
@@ -310,6 +324,8 @@ class Problem:
         regularised cracks) their step from the last accepted state."""
         if self.friction is not None:
             self.friction.start_step()
+        if self.multiplier is not None:
+            self.multiplier.start_step()
         if move_needle:
             self.place_needle(self.scene.motion.travel(t))
         self._t_eval = t
@@ -361,14 +377,19 @@ class Problem:
         return self.on_surface(self.contact.backing_force_density(self.kin.position(w), self.axis))
 
     def contact_area_form(self, w):
-        g = self.contact.gap(self.kin.position(w))
-        return self.on_surface(ufl.conditional(ufl.lt(g, 0.0), 1.0, 0.0))
+        p = self.contact.pressure(self.kin.position(w))
+        return self.on_surface(ufl.conditional(ufl.gt(p, 0.0), 1.0, 0.0))
 
     def nodal_gaps(self, X: np.ndarray, nodes: np.ndarray, u) -> np.ndarray:
         """Signed distance (mm) from the needle of the nodes ``nodes`` (reference coordinates X, one row each)
         displaced by u."""
         x = (X + u.x.array.reshape(-1, self.gdim)[nodes]).T
         return signed_distance(self.shape, x, float(self.tip.value), self.model.kind, ops=NUMPY)
+
+    def _node_gaps(self, w) -> tuple[np.ndarray, np.ndarray | None]:
+        """(signed distance (mm) from the needle of every local dof node displaced by w, whether a living cell holds
+        each (None without erosion))."""
+        return self.nodal_gaps(self._dof_X, np.arange(self._dof_X.shape[0]), w), self._held()
 
     def max_penetration(self, u) -> float:
         """Largest penetration (mm) of the top-surface nodes into the needle (0 if none); with a consumed core, of

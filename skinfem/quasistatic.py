@@ -46,6 +46,9 @@ class QuasiStatic(Stepper):
     def solve(self, t, dt):
         return self.solver.solve(fallback=self._saved)  # if the extrapolation left the domain, start from u_n
 
+    def trial_balanced(self):
+        return self.u
+
     def state(self) -> dict:
         prev = self.u.copy()
         prev.x.array[:] = self.u_prev

@@ -85,7 +85,7 @@ def markdown() -> str:
         lines += [f"## `{title}`", "", _doc(model), "", "| key | type | default | allowed | meaning |",
                   "|---|---|---|---|---|"]
         for name, field in model.model_fields.items():
-            meaning = (field.description or "").replace("|", "/")
+            meaning = " ".join((field.description or "").replace("|", "/").split())  # one table row
             lines.append(f"| `{name}` | {_type(field.annotation)} | {_default(field)} | {_allowed(field)} | "
                          f"{meaning} |")
         lines.append("")

@@ -462,7 +462,11 @@ class Contact(_Strict):
     mesh size at the needle path, unless penalty_N_per_mm3 is given explicitly. ``friction_coefficient``: Coulomb's
     mu between needle and skin (0: frictionless; needle-tissue values 0.12-0.34, dry skin about 0.5, see the docs),
     regularised over the slip ``friction_slip_mm`` per step (default 1 % of the path's mesh size): a point that
-    slips less sticks elastically (see :mod:`skinfem.friction`)."""
+    slips less sticks elastically (see :mod:`skinfem.friction`). ``enforcement``: "penalty", the pressure is
+    k x the penetration, so the penetration grows with the pressure and the result depends on k; "augmented-lagrangian",
+    the pressure is lambda + k x the penetration, with lambda the pressure at each surface node of the last accepted
+    step (one Uzawa update per step), so the penetration left is that of one step's pressure increment and the
+    result no longer depends on k (see :mod:`skinfem.contact`)."""
 
     penalty_factor: float = Field(default=50.0, gt=0.0, le=1e6)
     """Contact penalty as a multiple of E_top / h_path (-)."""
@@ -472,6 +476,12 @@ class Contact(_Strict):
     """Coulomb friction coefficient between needle and skin (-); 0 = frictionless."""
     friction_slip_mm: float | None = Field(default=None, gt=0.0, le=0.01)
     """Slip per step over which friction is regularised (mm); default 1 % of h_path."""
+    enforcement: Literal["penalty", "augmented-lagrangian"] = "penalty"
+    """How contact is enforced: 'penalty' (p = k x penetration) or 'augmented-lagrangian' (p = lambda + k x
+    penetration, lambda updated each accepted step)."""
+    penetration_tolerance_mm: float | None = Field(default=None, gt=0.0, le=0.01)
+    """Augmented Lagrangian: within a step, lambda is updated and the step solved again while a node is deeper than
+    this in the needle (mm); default 2 % of the tip radius."""
 
 
 class Mesh(_Strict):
@@ -713,6 +723,9 @@ class Scene(_Strict):
                 self.cohesive_law(name)
             except ValueError as err:
                 raise ValueError(f"cohesive.layers.{name}: {err}") from None
+        if motion.drive == "impact" and self.contact.enforcement == "augmented-lagrangian":
+            raise ValueError("contact.enforcement = 'augmented-lagrangian' with motion.drive = 'impact': the needle's "
+                             "own dynamics are not iterated with the multiplier's passes (use 'penalty')")
         if motion.drive == "impact" and self.solver.analysis in ("quasi-static", "hybrid"):
             raise ValueError(f"solver.analysis = {self.solver.analysis!r} with motion.drive = 'impact': an impact "
                              "is dynamic (use 'auto' or 'dynamic')")
@@ -771,6 +784,13 @@ class Scene(_Strict):
         if self.contact.penalty_N_per_mm3 is not None:
             return self.contact.penalty_N_per_mm3
         return self.contact.penalty_factor * self.top_layer.youngs_modulus / self.mesh.h_path
+
+    def penetration_tolerance(self) -> float:
+        """The augmented Lagrangian's penetration tolerance within a step (mm; see :class:`Contact`)."""
+        c = self.contact
+        if c.penetration_tolerance_mm is not None:
+            return c.penetration_tolerance_mm
+        return 0.02 * self.needle.tip_radius_mm
 
     def friction_slip(self) -> float:
         """The slip (mm) over which friction is regularised (see :class:`Contact`)."""

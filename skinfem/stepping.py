@@ -6,7 +6,10 @@ the body at the step's load after an erosion) the step grows by 1.5x, but after 
 steps in a row have passed (through a snap, growing at once fails every other step, each failure a whole Newton
 budget). With ``recall``, a step's second cut-back goes at once to the step that crossed the last snap (when that
 is smaller), so that each snap after the first is not found again by halving from a travel-sized step (an eroding
-core's every row: about 15 failed solves). Output times are hit exactly. Below ``dt_min`` the run stops with
+core's every row: about 15 failed solves). With a ``constraint`` (the augmented Lagrangian's contact multiplier), a
+solved step is solved again at its load as long as the constraint, shown the step's balanced displacement, changes
+(its re-solves count as re-balancing, not as the step's hardness), and a failed step restores it too. Output times
+are hit exactly. Below ``dt_min`` the run stops with
 :class:`SteppingError`; everything accepted before stays written. ``on_step(info)`` may return a reason (str) to end
 the run early (e.g. the needle left the skin).
 """
@@ -16,6 +19,7 @@ from __future__ import annotations
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
+from typing import Protocol
 
 from .solver import SolverError
 
@@ -58,6 +62,19 @@ class TimeControl:
     output_times: list[float] = field(default_factory=list)
 
 
+class Constraint(Protocol):
+    """A constraint enforced by passes within a step (:class:`skinfem.contact.ContactMultiplier`)."""
+
+    def save(self) -> None: ...
+
+    def restore(self) -> None: ...
+
+    def augment(self, w) -> bool:
+        """Whether the trial state's balanced displacement w violates the constraint, which then tightens itself
+        (the step must be solved again); False also once the step has had its passes."""
+        ...
+
+
 class Stepper(ABC):
     """A time stepper: ``save``/``restore`` the state around a trial step, ``predict(t, dt)``,
     ``solve(t, dt) -> SolveStats``, ``accept(t, dt)``; ``state()``/``load_state(state)`` the whole state between
@@ -82,13 +99,18 @@ class Stepper(ABC):
     def accept(self, t: float, dt: float) -> None: ...
 
     @abstractmethod
+    def trial_balanced(self):
+        """The displacement Function where the solved trial step's forces balance (its end, or an alpha-level)."""
+
+    @abstractmethod
     def state(self) -> dict: ...
 
     @abstractmethod
     def load_state(self, state: dict) -> None: ...
 
     def run(self, control: TimeControl, on_step=None, t0: float = 0.0, dt0: float | None = None,
-            n0: int = 0, hold0: int = 0, recall0: float = 0.0) -> list[StepInfo]:
+            n0: int = 0, hold0: int = 0, recall0: float = 0.0,
+            constraint: Constraint | None = None) -> list[StepInfo]:
         """Step from t0 (s) to ``control.end``; a resumed run passes the step to try first (``dt0``), the number
         of steps already taken (``n0``), the easy steps still needed before growth (``hold0``) and the step that
         crossed the last snap (``recall0``)."""
@@ -106,13 +128,22 @@ class Stepper(ABC):
                 step = next_out - t
             cutbacks = 0
             self.save()
+            if constraint is not None:
+                constraint.save()
             while True:
                 try:
                     self.predict(t, step)
                     stats = self.solve(t, step)
+                    while constraint is not None and constraint.augment(self.trial_balanced()):
+                        more = self.solve(t, step)
+                        stats.newton += more.newton
+                        stats.settle_newton += more.newton
+                        stats.krylov += more.krylov
                     break
                 except (SolverError, FloatingPointError) as err:
                     self.restore()
+                    if constraint is not None:
+                        constraint.restore()
                     cutbacks += 1
                     tried, step = step, step * control.cut
                     if control.recall and cutbacks == 2 and recalled > 0.0:

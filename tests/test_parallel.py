@@ -1,9 +1,9 @@
 """Serial and `mpirun -n 2` runs of the same scene give the same force history (1e-6 relative), with the
 cohesive crack too (damage starts at about 28 um of travel in the plane-strain case), with the axisymmetric core
 eroding (the hole runs through the ranks' ghost cells; by the local criterion and by Griffith's, whose trial erosions
-are kept or undone alike on both partitions), with the plane-strain strip consumed under friction, and for an
-impact into viscoelastic skin (the needle's own dynamics and the quadrature-point internal variables), and with
-Coulomb friction on the needle."""
+are kept or undone alike on both partitions), with the plane-strain strip consumed under friction (the contact by
+augmented Lagrangian: its multiplier on the ranks' ghost nodes), and for an impact into viscoelastic skin (the
+needle's own dynamics and the quadrature-point internal variables), and with Coulomb friction on the needle."""
 
 from __future__ import annotations
 
@@ -36,7 +36,8 @@ CASES = {
     "strip-friction": ['skin.model="plane-strain"', "cohesive.enabled=true", 'cohesive.mechanism="consumed-core"',
                        "cohesive.shear_toughness_J_per_m2=0.5", 'solver.analysis="hybrid"',
                        'solver.snap="dynamic-relaxation"', "mesh.size_path_mm=0.01", "solver.dt_max_s=0.02",
-                       "solver.dt_initial_s=0.01", "motion.final_depth_mm=0.05", "contact.friction_coefficient=0.3"],
+                       "solver.dt_initial_s=0.01", "motion.final_depth_mm=0.05", "contact.friction_coefficient=0.3",
+                       'contact.enforcement="augmented-lagrangian"'],
     "impact-viscoelastic": ['motion.drive="impact"', "motion.impact_velocity_mm_per_s=1000", "motion.final_time_s=4e-5",
                             "motion.final_depth_mm=0.03", "solver.dt_max_s=2e-6", "mesh.refine=0.5",
                             "skin.layers.1.prony=[{g = 0.3, tau_s = 1e-5}]"],

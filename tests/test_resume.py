@@ -25,7 +25,8 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 CASES = {
     "crack-friction": ['skin.model="plane-strain"', "cohesive.enabled=true", "motion.final_depth_mm=0.05",
-                       "mesh.size_path_mm=0.008", "contact.friction_coefficient=0.3"],
+                       "mesh.size_path_mm=0.008", "contact.friction_coefficient=0.3",
+                       'contact.enforcement="augmented-lagrangian"'],  # the contact multiplier resumed too
     "impact-prony": ['motion.drive="impact"', "motion.impact_velocity_mm_per_s=1000", "motion.final_time_s=4e-5",
                      "motion.final_depth_mm=0.03", "solver.dt_max_s=2e-6", "mesh.refine=0.5",
                      "skin.layers.1.prony=[{g = 0.3, tau_s = 1e-5}]"],

@@ -20,6 +20,9 @@ class Toy(Stepper):
         self.max_dt, self.fail_after = max_dt, fail_after
         self.value, self.saved, self.trials = 0.0, 0.0, []
 
+    def trial_balanced(self):
+        return None
+
     def state(self) -> dict:
         return {"value": self.value}
 
