@@ -24,7 +24,9 @@ nodes that no living cell holds are kept in place by a linear spring of 1e-6 of 
 about the last accepted state (no singular tangent, nothing measurable on the living cells).
 Only the front erodes: a core cell with a facet on the top surface or on the hole, so the hole grows from the
 surface under the needle (the energy density under a rounded tip peaks below the surface: without the rule the core
-erodes from inside first, a void under a skin the tip then pushes in, which Newton cannot follow). Cells found past
+erodes from inside first, a void under a skin the tip then pushes in, which Newton cannot follow). A fragment,
+living core cells that no chain of living cells joins to the skin outside the core once a front goes, erodes with
+it (local criterion): it has no support, and the needle would drive it down through the eroded cells. Cells found past
 W_c in an accepted state are eroded at the start of the next step, so a reported state is always an equilibrium of
 the cells it shows; their strain energy at that moment is counted as eroded (dissipated). The elastic energy the
 rest releases as they go is not: a quasi-static step loses it (it shows in the energy residual, as the kinetic
@@ -135,6 +137,17 @@ class CoreErosion:
         touch = np.unique(self._c2f[rim].ravel()).astype(np.int32)
         self.contact_facets = dolfinx.mesh.meshtags(msh, tdim - 1, touch, np.full(touch.size, 1, dtype=np.int32))
         self.near = dolfinx.fem.Function(DG0, name="near_hole")
+        # each cell's facet-neighbours (local and ghost cells; -1 across the boundary), for the fragments
+        cells_all = self._c2f.shape[0]
+        counts = np.diff(self._f2c_offsets)
+        first = self._f2c[self._f2c_offsets[:-1]]
+        second = np.where(counts > 1, self._f2c[np.minimum(self._f2c_offsets[:-1] + 1, self._f2c.size - 1)], -1)
+        fc = self._c2f
+        self._neighbours = np.where(first[fc] == np.arange(cells_all)[:, None], second[fc], first[fc])
+        self._in_core = np.zeros(cells_all, dtype=bool)
+        self._in_core[core_all] = True
+        self._flag = dolfinx.fem.Function(DG0)  # a per-cell flag carried between ranks
+        self.fragments = 0  # cells eroded as fragments, all ranks
 
     def _assemble(self, form) -> np.ndarray:
         assemble_vector(self._vec, form)
@@ -204,9 +217,48 @@ class CoreErosion:
             return
         density = self._assemble(self._energy) / np.maximum(self.volume, 1e-300)
         hit = self.core[self._front() & (density[self.core] >= self.critical[self.core])]
+        loose = self._fragments(hit)
+        if loose.size:
+            hit = np.union1d(hit, loose).astype(np.int32)
+        self.fragments += self.msh.comm.allreduce(int(loose.size), op=MPI.SUM)
         self.pending = hit
         self._pending_cell_energy = density[hit] * self.volume[hit]
         self._pending_energy = float(self._pending_cell_energy.sum())
+
+    def _synced(self, flags: np.ndarray, add: bool = False) -> np.ndarray:
+        """A per-cell flag (local, then ghost cells) made the owners' on the ghosts; with ``add``, an owner's flag
+        is also raised where a rank ghosting the cell raised it."""
+        f = self._flag.x
+        f.array[:] = 0.0
+        f.array[self._dof[flags]] = 1.0
+        if add:
+            f.scatter_reverse(dolfinx.la.InsertMode.add)
+        f.scatter_forward()
+        return f.array[self._dof] > 0.5
+
+    def _fragments(self, going: np.ndarray) -> np.ndarray:
+        """This rank's living core cells that no chain of living cells joins to the skin outside the core once the
+        cells ``going`` (local) erode: fragments cut loose. They erode with them (their strain energy counted as
+        eroded): a fragment has no support, and a needle pushing it drives it through the eroded cells."""
+        n_local = self.critical.size
+        alive = self.cell_alive().copy()
+        gone = np.zeros(alive.size, dtype=bool)
+        gone[going] = True
+        alive &= ~self._synced(gone)
+        held = alive & ~self._in_core
+        exists = self._neighbours >= 0
+        comm = self.msh.comm
+        while True:
+            while True:  # along living cells on this rank
+                grown = held | (alive & (held[self._neighbours] & exists).any(axis=1))
+                if (grown == held).all():
+                    break
+                held = grown
+            synced = self._synced(held, add=True)
+            if not comm.allreduce(int((synced != held).sum()), op=MPI.SUM):
+                break
+            held = synced
+        return np.flatnonzero(alive[:n_local] & ~held[:n_local] & self._in_core[:n_local]).astype(np.int32)
 
     def trial(self, u: dolfinx.fem.Function) -> int:
         """Griffith: erode the whole front of the balanced state u on trial; the number of cells (all ranks).

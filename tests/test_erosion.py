@@ -148,3 +148,29 @@ def test_the_3d_quarter_core_erodes_as_the_axisymmetric_one():
         stored = r["elastic_energy_mJ"] + r["contact_energy_mJ"] + r["eroded_energy_mJ"]
         assert r["external_work_mJ"] >= stored - 1e-3 * abs(r["external_work_mJ"])
     assert quarter.rows[-1]["crack_through_mm"] > h
+
+
+def test_a_fragment_cut_loose_erodes_with_the_front():
+    """Cells of the core that no chain of living cells joins to the skin once a front goes are fragments: a cup
+    of cells going (a ring round the axis from the surface down to D, closed by a band below it) cuts loose the
+    cells inside it, exactly those; the ring alone, still joined below, cuts nothing loose."""
+    import numpy as np
+    from dolfinx.mesh import compute_midpoints
+
+    from skinfem import mesh as meshing
+    from skinfem.problem import Problem
+    from skinfem.scene import load_scene
+
+    scene = load_scene(SCENE, COARSE + ["cohesive.enabled=true"])
+    problem = Problem(scene, meshing.build(scene))
+    e = problem.erosion
+    h = scene.mesh.h_path
+    mid = compute_midpoints(problem.model.mesh, problem.gdim, e.core)
+    r, depth = mid[:, 0], -mid[:, 1]
+    D, r1 = 3.0 * h, 0.6 * h
+    ring = (depth < D) & (r > r1)
+    band = (depth >= D) & (depth < D + 2.5 * h)
+    inside = (depth < D) & (r <= r1)
+    assert inside.sum() >= 2
+    assert set(e._fragments(e.core[ring | band]).tolist()) == set(e.core[inside].tolist())
+    assert e._fragments(e.core[ring]).size == 0
