@@ -154,7 +154,6 @@ def test_a_fragment_cut_loose_erodes_with_the_front():
     """Cells of the core that no chain of living cells joins to the skin once a front goes are fragments: a cup
     of cells going (a ring round the axis from the surface down to D, closed by a band below it) cuts loose the
     cells inside it, exactly those; the ring alone, still joined below, cuts nothing loose."""
-    import numpy as np
     from dolfinx.mesh import compute_midpoints
 
     from skinfem import mesh as meshing
