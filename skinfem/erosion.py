@@ -147,7 +147,6 @@ class CoreErosion:
         self._in_core = np.zeros(cells_all, dtype=bool)
         self._in_core[core_all] = True
         self._flag = dolfinx.fem.Function(DG0)  # a per-cell flag carried between ranks
-        self.fragments = 0  # cells eroded as fragments, all ranks
 
     def _assemble(self, form) -> np.ndarray:
         assemble_vector(self._vec, form)
@@ -217,10 +216,8 @@ class CoreErosion:
             return
         density = self._assemble(self._energy) / np.maximum(self.volume, 1e-300)
         hit = self.core[self._front() & (density[self.core] >= self.critical[self.core])]
-        loose = self._fragments(hit)
-        if loose.size:
-            hit = np.union1d(hit, loose).astype(np.int32)
-        self.fragments += self.msh.comm.allreduce(int(loose.size), op=MPI.SUM)
+        if self.msh.comm.allreduce(int(hit.size), op=MPI.SUM):  # what goes may cut a fragment loose
+            hit = np.union1d(hit, self._fragments(hit)).astype(np.int32)
         self.pending = hit
         self._pending_cell_energy = density[hit] * self.volume[hit]
         self._pending_energy = float(self._pending_cell_energy.sum())
