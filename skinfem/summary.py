@@ -3,7 +3,8 @@
 Breakthrough force (the largest needle force before the epidermis is holed through) and its travel, the puncture
 time, the depth reached and the cut, the inserted fraction of the needle, the largest stress per layer, the energy
 balance, the cost, and the needle's safety margins (:mod:`skinfem.buckling`): its Euler buckling load (free and
-pinned tip) and compressive failure load, each over the largest needle force of the run.
+pinned tip) and compressive failure load, each over the largest force on the needle itself (the run's needle force
+less what the patch's backing carries).
 """
 
 from __future__ import annotations
@@ -52,7 +53,8 @@ def summarise(scene, rows: list[dict], events: list, wall_s: float, dofs: int, n
     out["per_mm"] = scene.skin.model == "plane-strain"
     if not out["per_mm"]:
         shape = make_needle(scene.needle)
-        force = out["largest_force_N"]
+        # the shaft carries the needle force less what the patch's backing takes
+        force = max(r["reaction_force_N"] - r.get("backing_force_N", 0.0) for r in rows)
         chosen = _material(scene.needle)
         out["margins"] = [margins(shape, m, force, name) for name, m in MATERIALS.items()]
         out["chosen"] = margins(shape, chosen[1], force, chosen[0]) if chosen else None
@@ -91,7 +93,8 @@ def markdown(s: dict) -> str:
     lines += ["## The needle's safety margins", "",
               "Euler buckling of the tapered needle clamped in its patch (tip free: before the skin holds it; tip "
               "pinned: held by the skin) and compressive failure at the tip section, each over the largest needle "
-              "force of the run. Typical material values (`skinfem.buckling`); give the needle's own with "
+              "force of the run less what the patch's backing carries. Typical material values (`skinfem.buckling`); "
+              "give the needle's own with "
               "`needle.youngs_modulus_GPa` and `needle.compressive_strength_MPa`.", "",
               "| material | buckling, free tip (N) | buckling, pinned tip (N) | compressive failure (N) | "
               "buckling margin | failure margin |", "|---|---|---|---|---|---|"]

@@ -81,3 +81,26 @@ def test_summary_gives_the_surface_dimple_at_puncture():
     s = summarise(scene, rows, found, 1.0, 100, 10, "energy: fine")
     assert s["puncture_travel_mm"] == 0.03 and s["puncture_dimple_mm"] == 0.0123
     assert "30.0 um of travel, the surface round the needle 12.3 um down then" in markdown(s)
+
+
+def test_the_margins_leave_out_what_the_backing_carries():
+    """Once the skin is on the patch's backing, the backing takes part of the needle force off the shaft: the
+    margins are over the largest force on the needle itself (10 mN with 8 on the backing is 2 on the shaft)."""
+    from skinfem import events
+    from skinfem.buckling import MATERIALS, margins
+    from skinfem.needle import make_needle
+    from skinfem.summary import summarise
+
+    scene = skinfem.load(None, needle={"backing_radius_mm": 0.2}, motion={"final_depth_mm": 0.05})
+
+    def row(t, force, backing):
+        r = dict(time_s=t, needle_travel_mm=t, needle_depth_mm=t, reaction_force_N=force, backing_force_N=backing,
+                 crack_through_mm=0.0, tip_layer="epidermis")
+        r.update({f"max_von_mises_MPa_{layer.name}": 1.0 for layer in scene.skin.layers})
+        return r
+    rows = [row(0.01, 4e-3, 0.0), row(0.02, 10e-3, 8e-3)]
+    s = summarise(scene, rows, events.detect(rows, scene.skin.layers[0].thickness_mm), 1.0, 100, 10, "energy: fine")
+    shape = make_needle(scene.needle)
+    for got, (name, material) in zip(s["margins"], MATERIALS.items()):
+        assert got.buckling_margin == margins(shape, material, 4e-3, name).buckling_margin
+    assert s["largest_force_N"] == 10e-3
