@@ -49,8 +49,7 @@ class PenaltyContact:
         if self.multiplier is None:
             pen = self.penetration(x)
             return 0.5 * self.penalty * pen * pen
-        q = self._trial_pressure(self.gap(x))
-        p = ufl.conditional(ufl.gt(q, 0.0), q, 0.0)
+        p = self.pressure(x)
         return (p * p - self.multiplier * self.multiplier) / (2.0 * self.penalty)
 
     def pressure(self, x):

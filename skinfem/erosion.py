@@ -129,21 +129,20 @@ class CoreErosion:
         # hole's walls and floor and the faces between such a cell and the next: a wall pushed out and dragged down
         # by the needle's flank turns those to the needle (measured). Integrated over the facets of the core's cells
         # and of their neighbours, weighted by ``near`` (DG0: 1 on those cells).
+        # each cell's facet-neighbours (local and ghost cells; -1 across the boundary)
         msh.topology.create_connectivity(tdim - 1, tdim)
         f2c = msh.topology.connectivity(tdim - 1, tdim)
-        self._f2c_offsets, self._f2c = f2c.offsets, f2c.array
-        rim = np.unique(self._f2c[np.concatenate([np.arange(self._f2c_offsets[f], self._f2c_offsets[f + 1])
-                                                  for f in facets])]) if facets.size else facets
+        offsets, linked = f2c.offsets, f2c.array
+        cells_all = self._c2f.shape[0]
+        first = linked[offsets[:-1]]
+        second = np.where(np.diff(offsets) > 1, linked[np.minimum(offsets[:-1] + 1, linked.size - 1)], -1)
+        fc = self._c2f
+        self._neighbours = np.where(first[fc] == np.arange(cells_all)[:, None], second[fc], first[fc])
+        self._exists = self._neighbours >= 0
+        rim = np.union1d(core_all, self._neighbours[core_all][self._exists[core_all]])
         touch = np.unique(self._c2f[rim].ravel()).astype(np.int32)
         self.contact_facets = dolfinx.mesh.meshtags(msh, tdim - 1, touch, np.full(touch.size, 1, dtype=np.int32))
         self.near = dolfinx.fem.Function(DG0, name="near_hole")
-        # each cell's facet-neighbours (local and ghost cells; -1 across the boundary), for the fragments
-        cells_all = self._c2f.shape[0]
-        counts = np.diff(self._f2c_offsets)
-        first = self._f2c[self._f2c_offsets[:-1]]
-        second = np.where(counts > 1, self._f2c[np.minimum(self._f2c_offsets[:-1] + 1, self._f2c.size - 1)], -1)
-        fc = self._c2f
-        self._neighbours = np.where(first[fc] == np.arange(cells_all)[:, None], second[fc], first[fc])
         self._in_core = np.zeros(cells_all, dtype=bool)
         self._in_core[core_all] = True
         self._flag = dolfinx.fem.Function(DG0)  # a per-cell flag carried between ranks
@@ -243,11 +242,10 @@ class CoreErosion:
         gone[going] = True
         alive &= ~self._synced(gone)
         held = alive & ~self._in_core
-        exists = self._neighbours >= 0
         comm = self.msh.comm
         while True:
             while True:  # along living cells on this rank
-                grown = held | (alive & (held[self._neighbours] & exists).any(axis=1))
+                grown = held | (alive & (held[self._neighbours] & self._exists).any(axis=1))
                 if (grown == held).all():
                     break
                 held = grown
@@ -287,10 +285,9 @@ class CoreErosion:
     def _mark_near(self) -> None:
         """``near`` = 1 on the living local cells with an eroded facet-neighbour (ghosts from their owners)."""
         alive = self.cell_alive()
-        dead_facets = np.zeros(self._f2c_offsets.size - 1, dtype=bool)
-        dead_facets[self._c2f[~alive]] = True
         n_local = self.critical.size
-        near = alive[:n_local] & dead_facets[self._c2f[:n_local]].any(axis=1)
+        nb, exists = self._neighbours[:n_local], self._exists[:n_local]
+        near = alive[:n_local] & (~alive[nb] & exists).any(axis=1)
         self.near.x.array[self._dof[:n_local]] = near.astype(float)
         self.near.x.scatter_forward()
 

@@ -465,8 +465,9 @@ class Contact(_Strict):
     slips less sticks elastically (see :mod:`skinfem.friction`). ``enforcement``: "penalty", the pressure is
     k x the penetration, so the penetration grows with the pressure and the result depends on k; "augmented-lagrangian",
     the pressure is lambda + k x the penetration, with lambda the pressure at each surface node of the last accepted
-    step (one Uzawa update per step), so the penetration left is that of one step's pressure increment and the
-    result no longer depends on k (see :mod:`skinfem.contact`)."""
+    step (an Uzawa update after each step, and passes within a step while a node is deeper than
+    ``penetration_tolerance_mm`` in the needle), so the penetration is held to that tolerance and the result no
+    longer depends on k (see :mod:`skinfem.contact`)."""
 
     penalty_factor: float = Field(default=50.0, gt=0.0, le=1e6)
     """Contact penalty as a multiple of E_top / h_path (-)."""
