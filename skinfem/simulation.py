@@ -12,11 +12,9 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import basix
 import dolfinx
 import dolfinx.fem.petsc
 import numpy as np
-import ufl
 from mpi4py import MPI
 
 from . import checkpoint as checkpoints
@@ -25,7 +23,7 @@ from . import linear
 from . import mesh as meshing
 from . import regime as regimes
 from . import summary as summaries
-from .assembly import assemble_scalar, assemble_vector
+from .assembly import assemble_scalar
 from .hybrid import DynamicRelaxation, QuasiStaticWithSnaps, Relaxation
 from .impact import NeedleImpact
 from .newmark import GeneralizedAlpha
@@ -35,6 +33,8 @@ from .preflight import preflight
 from .preflight import warnings as preflight_warnings
 from .problem import Problem
 from .progress import Progress
+from .quantities import (ENERGY_TERMS, Clock, CrackExtent, Effort, EnergyAudit, Kinematics, NeedleForces,
+                         NeedleTravel, Registry, Step, Stresses, TipPosition)
 from .quasistatic import QuasiStatic
 from .stepping import Stepper, SteppingError, TimeControl
 
@@ -102,113 +102,6 @@ class RunResult:
         ax.set_ylabel(ly.replace("_", " "))
         ax.grid(alpha=0.3)
         return ax
-
-
-class Monitor:
-    """Evaluates the reported quantities of a converged step."""
-
-    def __init__(self, problem: Problem, w):
-        self.p = problem
-        msh = problem.model.mesh
-        self.force = dolfinx.fem.form(problem.force_form(w))
-        self.area = dolfinx.fem.form(problem.contact_area_form(w))
-        backed = problem.scene.needle.backing_radius_mm is not None
-        self.backing = dolfinx.fem.form(problem.backing_force_form(w)) if backed else None
-        v = ufl.TestFunction(problem.V)
-        f_int = ufl.derivative(problem.elastic_energy(problem.u), problem.u, v)
-        if problem.cracks:
-            f_int = f_int + problem.cohesive_work(problem.u, v)
-        self.f_int = dolfinx.fem.form(f_int)
-        self.elastic = dolfinx.fem.form(problem.elastic_energy(w))
-        self.penalty = dolfinx.fem.form(problem.contact_energy(w))
-        self.cohesive = [tuple(dolfinx.fem.form(f) for f in c.energy_forms(w)) for c in problem.cracks]
-        self.failed = [dolfinx.fem.form(c.failed_area_form()) for c in problem.cracks]
-        self.hole = (dolfinx.fem.form(problem.erosion.exposed(problem.w) * problem.dS_exposed)  # walls and floor
-                     if problem.erosion is not None else None)
-        self.f_vec = dolfinx.fem.petsc.create_vector(self.f_int)
-        Vz = problem.V.sub(problem.axis)
-        fdim = msh.topology.dim - 1
-        dofs = dolfinx.fem.locate_dofs_topological(Vz, fdim, problem.fixed_facets)
-        nown = problem.V.dofmap.index_map.size_local * problem.V.dofmap.index_map_bs
-        # a dof owned here may lie on fixed facets only another rank holds: mark on every rank, gather at the owner
-        marker = dolfinx.fem.Function(problem.V)
-        marker.x.array[dofs] = 1.0
-        marker.x.scatter_reverse(dolfinx.la.InsertMode.add)
-        self.fixed_z = np.flatnonzero(marker.x.array[:nown] > 0.0).astype(np.int32)
-        cell = msh.basix_cell()
-        pts, _ = basix.make_quadrature(cell, problem.stress_points_degree)
-        vms, J = problem.stress_expression(w)
-        self.vm_exprs = [dolfinx.fem.Expression(vm, pts) for vm in vms]
-        self.J_expr = dolfinx.fem.Expression(J, pts)
-        ncell = msh.topology.index_map(msh.topology.dim).size_local
-        self.layer_cells = [c[c < ncell].astype(np.int32) for c in
-                            (problem.model.layer_cells(i) for i in range(len(problem.layers)))]
-        self.ncell = ncell
-
-    def stresses(self):
-        """(max von Mises per layer, per-cell mean von Mises, min det F) over this rank's cells, reduced."""
-        comm = self.p.model.mesh.comm
-        msh = self.p.model.mesh
-        vm_cells = np.zeros(self.ncell)
-        vmax, jmin = [], np.inf
-        living = self.layer_cells
-        if self.p.erosion is not None:  # the consumed core's eroded cells are no longer skin
-            alive = self.p.erosion.cell_alive()
-            living = [c[alive[c]] for c in living]
-        for expr, cells in zip(self.vm_exprs, living):
-            vals = expr.eval(msh, cells).reshape(cells.size, -1) if cells.size else np.zeros((0, 1))
-            vm_cells[cells] = vals.mean(axis=1) if cells.size else 0.0
-            vmax.append(comm.allreduce(float(vals.max()) if vals.size else 0.0, op=MPI.MAX))
-            if cells.size:
-                jmin = min(jmin, float(self.J_expr.eval(msh, cells).min()))
-        return vmax, vm_cells, comm.allreduce(jmin, op=MPI.MIN)
-
-    def energies(self) -> dict[str, float]:
-        """Energies of the modelled part (mJ): strain, contact penalty, cohesive (stored, dissipated)."""
-        e = dict(elastic_energy_mJ=assemble_scalar(self.elastic), contact_energy_mJ=assemble_scalar(self.penalty),
-                 cohesive_stored_mJ=0.0, cohesive_dissipation_mJ=0.0)
-        for diss, stored in self.cohesive:
-            e["cohesive_dissipation_mJ"] += assemble_scalar(diss)
-            e["cohesive_stored_mJ"] += assemble_scalar(stored)
-        e["eroded_energy_mJ"] = self.p.erosion.eroded_energy if self.p.erosion is not None else 0.0
-        e["friction_dissipation_mJ"] = self.p.friction.dissipated if self.p.friction is not None else 0.0
-        return e
-
-    def crack(self, w, tip_height: float) -> dict[str, float]:
-        """Crack extent (mm below the undeformed surface): cracked (past the onset) from the surface down to,
-        deepest failed and deepest damaged node, over every crack plane (0 without cracks); farthest damaged node
-        from the axis (mm); crack area (mm^2): the traction-free part; the crack's lead (mm): how far below the
-        needle tip (at ``tip_height``, mm) the front of its cohesive zone on the path is now (< 0: above the tip,
-        the tip presses on uncracked skin; nan without a symmetry-plane crack)."""
-        comm = self.p.model.mesh.comm
-        # the crack surface of the whole body: each modelled face is half of its crack plane's (the plane-strain
-        # slab and the half model hold a whole crack face: replicas 2; a quarter holds half of each: replicas 4)
-        area = 0.5 * self.p.model.replicas * sum(assemble_scalar(f) for f in self.failed)
-        if self.hole is not None:  # the hole's walls and floor: the whole crack surface (x2 for the strip's mirror)
-            area += self.p.model.replicas * assemble_scalar(self.hole)
-        out = dict(crack_area_mm2=area, crack_through_mm=0.0, crack_failed_depth_mm=0.0, crack_damaged_depth_mm=0.0,
-                   crack_damaged_radius_mm=0.0, crack_lead_mm=np.nan)
-        tol = 0.1 * self.p.scene.mesh.h_path
-        for c in self.p.cracks:
-            d = c.depths(comm, self.p.pressed(c, w, tol), path_radius=self.p.scene.needle.tip_radius_mm)
-            out["crack_through_mm"] = max(out["crack_through_mm"], d[0])
-            out["crack_failed_depth_mm"] = max(out["crack_failed_depth_mm"], d[1])
-            out["crack_damaged_depth_mm"] = max(out["crack_damaged_depth_mm"], d[2])
-            out["crack_damaged_radius_mm"] = max(out["crack_damaged_radius_mm"], c.reach(comm))
-            lead = tip_height - c.front_height(comm, w, path_radius=self.p.scene.needle.tip_radius_mm)
-            if np.isfinite(lead):  # not if this plane's path has no intact node left
-                out["crack_lead_mm"] = float(np.fmax(out["crack_lead_mm"], lead))
-        if self.p.erosion is not None:  # an eroded cell is a failed one: no softening zone to report apart
-            through, deepest, radius = self.p.erosion.depths()
-            out.update(crack_through_mm=through, crack_failed_depth_mm=deepest, crack_damaged_depth_mm=deepest,
-                       crack_damaged_radius_mm=radius)
-        return out
-
-    def support_reaction(self) -> float:
-        """Axial force of the fixed supports on the skin (N); balances the needle force at equilibrium."""
-        assemble_vector(self.f_vec, self.f_int)
-        local = float(self.f_vec.array_r[self.fixed_z].sum())
-        return self.p.model.mesh.comm.allreduce(local, op=MPI.SUM)
 
 
 def time_control(scene) -> TimeControl:
@@ -315,25 +208,14 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     steppers = _steppers(scene, problem, analysis, linear_solver, say)
     stepper, skin, w = steppers.stepper, steppers.skin, steppers.balanced
     impact, hybrid = steppers.impact, steppers.hybrid
-    monitor = Monitor(problem, w)
     names = problem.model.layer_names
-    columns = (["time_s", "balance_time_s", "needle_travel_mm", "needle_depth_mm", "reaction_force_N",
-                "support_reaction_N", "friction_force_N", "backing_force_N", "contact_area_mm2",
-                "max_penetration_mm", "tip_below_deformed_surface_mm", "surface_dimple_mm", "tip_layer"]
-               + [f"max_von_mises_MPa_{n}" for n in names]
-               + ["min_det_F", "crack_area_mm2", "crack_through_mm", "crack_failed_depth_mm", "crack_damaged_depth_mm",
-                  "crack_damaged_radius_mm", "crack_lead_mm",
-                  "external_work_mJ", "elastic_energy_mJ", "contact_energy_mJ", "cohesive_stored_mJ",
-                  "cohesive_dissipation_mJ", "eroded_energy_mJ", "friction_dissipation_mJ", "kinetic_energy_mJ",
-                  "damping_dissipation_mJ",
-                  "needle_kinetic_energy_mJ", "relaxed_kinetic_mJ", "energy_residual_mJ", "step_kind",
-                  "needle_velocity_mm_per_s",
-                  "skin_momentum_N_s", "newton_iterations", "krylov_iterations", "cutbacks", "dt_s", "wall_s"])
-    totals = dict(newton=0, krylov=0, cutbacks=0)
-    last_vm = [None]
-    ext = dict(W=0.0, travel=0.0, force=0.0)  # external work by trapezoids of force x travel
-    bottoms = scene.skin.layer_bottoms_mm
-    layer_bottoms = list(zip(names, bottoms))  # each layer's cut-through and tip entry (events)
+    registry = Registry([Clock(), NeedleTravel(scene.needle.initial_gap_mm), NeedleForces(problem, w),
+                         TipPosition(problem, w), Stresses(problem, w), CrackExtent(problem, w),
+                         EnergyAudit(problem, w, analysis != "quasi-static", skin, hybrid, impact),
+                         Kinematics(problem, analysis, skin, motion, hybrid, impact), Effort(t_start)])
+    audit, effort, stresses = registry[EnergyAudit], registry[Effort], registry[Stresses]
+    totals = effort.totals  # the run's Newton, Krylov and cut-back counts (updated in place)
+    layer_bottoms = list(zip(names, scene.skin.layer_bottoms_mm))  # each layer's cut-through and tip entry
     # the crack's edge nodes are held by the symmetry condition outside it: within one element counts as reached
     edge = (scene.cohesive.radius_mm - meshing.size_field(scene)(scene.cohesive.radius_mm, 0.0, 0.0)
             if scene.skin.dim == 3 else None)
@@ -349,12 +231,13 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
                                                                               "fields_written": 0})
         stepper.load_state(state["stepper"])
         problem.load_state(state["problem"])
-        ext.update(state["ext"])
-        totals.update(state["totals"])
+        audit.load_state(state["ext"])
+        effort.load_state(state["totals"])
         rows, fields_kept = json.loads(state["rows"]), int(state["fields_written"])
         start = dict(t0=float(state["loop"]["t"]), dt0=float(state["loop"]["dt"]), n0=int(state["loop"]["n"]),
                      hold0=int(state["loop"].get("hold", 0)), recall0=float(state["loop"].get("recall", 0.0)))
         say(f"skinfem: resuming {out} from its checkpoint at step {start['n0']}, t = {start['t0']:.6g} s")
+    columns = registry.columns
     history = History(out / "history.csv", columns, comm, rows) if out is not None else _Memory(columns)
     fields = Fields(out / "fields.xdmf", problem, fields_kept) if (out is not None and scene.output.xdmf) else None
     say(f"skinfem: {scene.skin.model} model, {dofs} DOFs, P{scene.mesh.degree}, {analysis}"
@@ -372,7 +255,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
         state = {"loop": {"t": info.time, "dt": info.dt_next, "n": info.step, "hold": info.hold_next,
                           "recall": info.recall_next},
                  "stepper": stepper.state(),
-                 "problem": problem.state(), "ext": dict(ext), "totals": dict(totals),
+                 "problem": problem.state(), "ext": audit.state(), "totals": effort.state(),
                  "rows": json.dumps(history.rows), "fields_written": fields.count if fields is not None else 0}
         _on_every_rank(comm, lambda: checkpoints.write(Path(out) / "checkpoint", comm, info.step, info.time, state,
                                                        mesh_print))
@@ -380,55 +263,20 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
 
     def on_step(info):
         af = 0.0 if analysis == "quasi-static" else (hybrid or skin).af
-        t_eval = info.time - af * info.dt
-        travel = problem.travel  # where the needle was for the accepted solve (the alpha-level if dynamic)
-        vmax, vm_cells, jmin = monitor.stresses()
-        k = model.replicas  # report the whole needle's force, not the modelled part's
-        row = dict(time_s=info.time, balance_time_s=t_eval, needle_travel_mm=travel,
-                   needle_depth_mm=travel - scene.needle.initial_gap_mm,
-                   reaction_force_N=k * assemble_scalar(monitor.force),
-                   support_reaction_N=k * monitor.support_reaction(),
-                   contact_area_mm2=k * assemble_scalar(monitor.area),
-                   friction_force_N=k * problem.friction.force(w) if problem.friction is not None else 0.0,
-                   backing_force_N=k * assemble_scalar(monitor.backing) if monitor.backing is not None else 0.0,
-                   max_penetration_mm=problem.max_penetration(w))
-        rim, material = problem.surface_and_tip(w)
-        tip_z = scene.needle.initial_gap_mm - travel
-        row.update(tip_below_deformed_surface_mm=rim - tip_z, surface_dimple_mm=-rim)
-        row["tip_layer"] = ("above" if rim - tip_z <= 0 or not np.isfinite(material)
-                            else names[min(int(np.searchsorted(bottoms, material)), len(names) - 1)])
-        row.update({f"max_von_mises_MPa_{n}": v for n, v in zip(names, vmax)})
-        row.update(min_det_F=jmin, **monitor.crack(w, tip_z))
-        loaded = hybrid.loaded_force if hybrid and hybrid.loaded_force is not None else row["reaction_force_N"]
-        ext["W"] += 0.5 * (ext["force"] + loaded) * (travel - ext["travel"])
-        ext["travel"], ext["force"] = travel, row["reaction_force_N"]
-        energies = {key: k * val for key, val in monitor.energies().items()}
-        dynamic = analysis != "quasi-static"  # a hybrid run's skin stepper is at rest after a quasi-static step
-        relaxed = k * hybrid.relaxed_kinetic if hybrid else 0.0
-        kinetic = k * assemble_scalar(skin.kinetic_form) if dynamic else 0.0
-        damping = k * skin.damping_dissipation if dynamic else 0.0
-        v_needle = impact.v if impact is not None else motion.velocity(t_eval)
-        row.update(external_work_mJ=ext["W"], **energies, kinetic_energy_mJ=kinetic, damping_dissipation_mJ=damping,
-                   needle_kinetic_energy_mJ=impact.energy() if impact else 0.0, relaxed_kinetic_mJ=relaxed,
-                   energy_residual_mJ=ext["W"] - sum(energies.values()) - kinetic - damping - relaxed,
-                   step_kind=hybrid.kind if hybrid else ("dynamic" if analysis == "dynamic" else "static"),
-                   needle_velocity_mm_per_s=v_needle, skin_momentum_N_s=k * skin.momentum() if dynamic else 0.0)
-        row.update(newton_iterations=info.newton, krylov_iterations=info.krylov,
-                   cutbacks=info.cutbacks, dt_s=info.dt, wall_s=time.perf_counter() - t_start)
+        # the travel of the accepted solve: the alpha-level if dynamic
+        row = registry.measure(Step(info, info.time - af * info.dt, problem.travel))
+        travel = row["needle_travel_mm"]
         _on_every_rank(comm, lambda: history.append(row))
         if out is not None and problem.fracture:  # events.csv as they happen
             now = puncture_events.detect(history.rows, scene.skin.layers[0].thickness_mm, edge, names[0],
                                            layer_bottoms)
             _on_every_rank(comm, lambda: puncture_events.write(now, out / "events.csv"), rank0=True)
-        for k in totals:
-            totals[k] += {"newton": info.newton, "krylov": info.krylov, "cutbacks": info.cutbacks}[k]
-        last_vm[0] = vm_cells
         if fields is not None and info.output:
-            _on_every_rank(comm, lambda: fields.write(info.time, problem.u, vm_cells))
+            _on_every_rank(comm, lambda: fields.write(info.time, problem.u, stresses.cells))
         if out is not None and scene.output.animation and info.output and comm.size == 1:
             frames = out / "frames"
             frames.mkdir(exist_ok=True)
-            _render(problem, vm_cells, frames / f"frame_{info.step:06d}.png",
+            _render(problem, stresses.cells, frames / f"frame_{info.step:06d}.png",
                     f"{scene.title}: travel {travel * 1e3:.0f} um", say, final_window=True)
         crack = f"  cracked to {row['crack_through_mm'] * 1e3:6.1f} um" if problem.fracture else ""
         line = (f"  step {info.step:4d}  t = {info.time:.5g} s  depth = {row['needle_depth_mm'] * 1e3:7.2f} um  "
@@ -438,8 +286,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
             say(line)
         else:
             progress.step(info, travel, row["reaction_force_N"], line)
-        ext["W_max"] = max(ext.get("W_max", 0.0), abs(ext["W"]))
-        check_state(row, scene, bool(problem.visco), info, ext["W_max"], problem.deepest_inside)
+        check_state(row, scene, bool(problem.visco), info, audit.largest_work, problem.deepest_inside)
         checkpoint(info)
         if impact is not None:
             if travel >= motion.final_depth_mm:
@@ -478,8 +325,8 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     if out is not None and rows and comm.rank == 0 and scene.output.plots:
         force_depth_plot(rows, out / "force_depth.png", scene.title)
         energy_plot(rows, out / "energy.png", scene.title)
-    if out is not None and rows and scene.output.render and last_vm[0] is not None:
-        _render(problem, last_vm[0], out / "deformed.png", scene.title, say)
+    if out is not None and rows and scene.output.render and stresses.cells is not None:
+        _render(problem, stresses.cells, out / "deformed.png", scene.title, say)
     if out is not None and scene.output.animation and comm.size == 1 and (out / "frames").is_dir():
         _animate(out / "frames", out / "insertion.gif", say)
     result = RunResult(rows, dofs, len(rows), totals["newton"], totals["krylov"], totals["cutbacks"],
@@ -552,11 +399,6 @@ def run_or_stop(scene, out=None, log=None) -> tuple[RunResult, str]:
         return run(scene, out, log=log), "completed"
     except RunError as err:
         return err.result, str(err).split(":")[0]
-
-
-ENERGY_TERMS = ("elastic_energy_mJ", "contact_energy_mJ", "cohesive_stored_mJ", "cohesive_dissipation_mJ",
-                "eroded_energy_mJ", "friction_dissipation_mJ",
-                "kinetic_energy_mJ", "damping_dissipation_mJ", "relaxed_kinetic_mJ")
 
 
 def energy_balance(rows: list[dict]) -> str:
