@@ -56,7 +56,7 @@ import numpy as np
 import ufl
 from mpi4py import MPI
 
-from .assembly import assemble_vector
+from .assembly import assemble_scalar, assemble_vector
 
 #: A Griffith trial whose quadratic estimate of the release (the front's energy plus half the Newton decrement,
 #: when that is >= 0) is below this fraction of its cost is undone without solving. Measured on 89 unscreened trials
@@ -221,6 +221,14 @@ class CoreErosion:
         self._pending_cell_energy = density[hit] * self.volume[hit]
         self._pending_energy = float(self._pending_cell_energy.sum())
 
+    def front_ratio(self) -> float:
+        """The largest strain energy density of the front's cells over their W_c, at the present displacement (-; 0
+        with no front): below 1 the needle carries the core instead of consuming it."""
+        density = self._assemble(self._energy) / np.maximum(self.volume, 1e-300)
+        front = self.core[self._front()]
+        mine = float((density[front] / self.critical[front]).max()) if front.size else 0.0
+        return self.msh.comm.allreduce(mine, op=MPI.MAX)
+
     def _synced(self, flags: np.ndarray, add: bool = False) -> np.ndarray:
         """A per-cell flag (local, then ghost cells) made the owners' on the ghosts; with ``add``, an owner's flag
         is also raised where a rank ghosting the cell raised it."""
@@ -316,3 +324,51 @@ class CoreErosion:
             through = deepest
         radius = comm.allreduce(float(self._r_max[eroded].max()) if eroded.size else 0.0, op=MPI.MAX)
         return through, deepest, radius
+
+
+class FrontSettling:
+    """The consumed core's front at a balanced state within a step (the hybrid stepper's settling): the local
+    criterion erodes its cells past W_c; Griffith's erodes the whole front on trial and keeps it once the body is
+    balanced again if the potential energy released pays for the wall it creates. ``potential``: the body's total
+    potential energy (mJ) as a UFL form of a displacement."""
+
+    def __init__(self, erosion: CoreErosion, potential):
+        self.erosion, self._potential_of = erosion, potential
+        self._potential = None  # the potential's compiled form (griffith), built at the first trial
+        self._before = 0.0  # the potential before the trial (mJ)
+
+    def settle(self, u: dolfinx.fem.Function, solver) -> bool:
+        """Erode now the cells the balanced state u lets go: those past W_c (local), or the front on trial
+        (griffith; with the balancing ``solver``, a trial whose quadratic estimate of the release falls short of
+        SCREEN x its cost is undone at once); whether any went."""
+        erosion = self.erosion
+        if erosion.criterion == "local":
+            erosion.update(u)
+            return erosion.apply() > 0
+        if self._potential is None:
+            self._potential = dolfinx.fem.form(self._potential_of(u))
+        self._before = assemble_scalar(self._potential)
+        if erosion.trial(u) == 0:
+            return False
+        # the quadratic model's release: the trial cells' energy plus what one Newton step would release
+        # (a negative decrement, an indefinite tangent near an instability, is no estimate: the trial is solved)
+        decrement = solver.newton_decrement()
+        estimate = self._before - assemble_scalar(self._potential) + decrement
+        if decrement >= 0.0 and estimate < SCREEN * erosion.trial_cost:
+            erosion.undo()
+            return False
+        return True
+
+    def keep(self, u: dolfinx.fem.Function) -> bool:
+        """After a trial, with u balanced again: whether the release pays for the crack area (Griffith); a trial
+        that does not is undone (the caller restores u). The local criterion keeps what went."""
+        erosion = self.erosion
+        if erosion.criterion == "local":
+            return True
+        assert self._potential is not None, "kept only after a trial"
+        released = self._before - assemble_scalar(self._potential)
+        if released >= erosion.trial_cost:
+            erosion.keep(released)
+            return True
+        erosion.undo()
+        return False

@@ -18,6 +18,7 @@ the equilibrium past the snap, and :class:`DynamicRelaxation`, explicit kinetic 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from typing import Protocol
 
 import dolfinx
 import numpy as np
@@ -39,6 +40,21 @@ MAX_SETTLE = 200
 #: goes on with the rest of the solver's budget, so a try that converges is not cut short.
 PROBE_ITERATIONS = 4
 PROBE_FALL = 0.5
+
+
+class Settling(Protocol):
+    """What changes the body at a balanced state within a step (the consumed core's front eroding:
+    :class:`skinfem.erosion.FrontSettling`)."""
+
+    def settle(self, u: dolfinx.fem.Function, solver: NonlinearSolver) -> bool:
+        """Change the body now if the balanced state ``u`` lets it (``solver``: the balancing one); whether it
+        changed (the state must then be balanced again)."""
+        ...
+
+    def keep(self, u: dolfinx.fem.Function) -> bool:
+        """With ``u`` balanced again after a change: whether the change stands (if not, it is undone and the caller
+        restores ``u``)."""
+        ...
 
 
 class _Relaxer(ABC):
@@ -223,9 +239,9 @@ class QuasiStaticWithSnaps(Stepper):
     quasi-static Newton could not take and ``relaxed_kinetic`` sums the kinetic energy removed on the returns."""
 
     def __init__(self, static: QuasiStatic, dynamic: GeneralizedAlpha, relaxation: _Relaxer | None = None,
-                 settle=None, keep=None, force=None):
+                 settling: Settling | None = None, force=None):
         self.qs, self.ga, self.relax = static, dynamic, relaxation
-        self.settle, self.keep, self.force = settle, keep, force
+        self.settling, self.force = settling, force
         self.loaded_force = None  # the needle force (N) at the step's end before settling (the work's end point)
         self.u = static.u
         self.u_report = dolfinx.fem.Function(self.u.function_space, name="displacement_balanced")
@@ -288,19 +304,21 @@ class QuasiStaticWithSnaps(Stepper):
     def solve(self, t, dt):
         stats = self._solve(t, dt)
         self.loaded_force = None
-        if self.settle is not None and self._attempt != "dynamic":
+        if self.settling is not None and self._attempt != "dynamic":
             # the needle does the step's work on the body it started with: the settling after it is at rest
             self.loaded_force = self.force() if self.force is not None else None
             self._settle(stats)
         return stats
 
     def _settle(self, stats: SolveStats) -> None:
-        """Re-balance at the step's load as long as ``settle(u)`` changes the body (cells eroded): a hole that runs
+        """Re-balance at the step's load as long as the settling changes the body (cells eroded): a hole that runs
         at a fixed needle position is crossed within the step, each pass solved statically or, failing that, by
-        the relaxation from the last balanced state. A pass that ``keep(u)`` rejects once balanced (a trial
+        the relaxation from the last balanced state. A pass that the settling does not keep once balanced (a trial
         erosion that did not pay for itself) is undone and ends the settling."""
+        settling = self.settling
+        assert settling is not None, "settled only with a settling"
         for _ in range(MAX_SETTLE):
-            if not self.settle(self.u, self.qs.solver):
+            if not settling.settle(self.u, self.qs.solver):
                 return
             balanced = self.u.x.array.copy()
             try:
@@ -313,7 +331,7 @@ class QuasiStaticWithSnaps(Stepper):
             stats.newton += more.newton
             stats.settle_newton += more.newton
             stats.krylov += more.krylov
-            if self.keep is not None and not self.keep(self.u):
+            if not settling.keep(self.u):
                 self.u.x.array[:] = balanced
                 return
 

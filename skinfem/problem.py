@@ -7,7 +7,6 @@ The energy is a function of a displacement *expression* w, so the same terms ser
 
 from __future__ import annotations
 
-import functools
 
 import dolfinx
 import dolfinx.fem.petsc
@@ -15,16 +14,16 @@ import numpy as np
 import ufl
 
 from . import ogden
-from .assembly import assemble_scalar
 from .cohesive import SymmetryCrack
 from .contact import ContactMultiplier, PenaltyContact
-from .erosion import SCREEN, CoreErosion
+from .erosion import CoreErosion
 from .friction import CoulombFriction
 from .kinematics import Kinematics
 from .material_points import MaterialPoints
 from .materials import cauchy_stress, isochoric_pk2, law_of
 from .mesh import FACETS, Model, layer_tag
-from .needle import NUMPY, make_needle, signed_distance
+from .needle import make_needle
+from .probes import NodeProbe
 from .viscoelastic import Viscoelasticity
 
 
@@ -41,11 +40,6 @@ class Problem:
         self.axis = self.gdim - 1
         self.tip = dolfinx.fem.Constant(msh, float(scene.needle.initial_gap_mm))
         self.shape = make_needle(scene.needle)
-        augmented = scene.contact.enforcement == "augmented-lagrangian"
-        self.multiplier = (ContactMultiplier(self.V, scene.penalty(), scene.penetration_tolerance(), self._node_gaps,
-                                             self.max_penetration) if augmented else None)
-        self.contact = PenaltyContact(self.shape, model.kind, scene.penalty(), self.tip,
-                                      self.multiplier.field if self.multiplier is not None else None)
         self.q_dev = scene.mesh.quadrature_degree or max(2 * deg - 2, 1)
         reduced = scene.mesh.volumetric_integration == "reduced"
         self.q_vol = min(max(2 * deg - 2, 1), self.q_dev) if reduced else self.q_dev
@@ -56,8 +50,13 @@ class Problem:
         self.laws = [law_of(layer) for layer in self.layers]
         self.cracks = self._cracks()
         self.erosion = self._erosion()
-        self._potential = None  # the potential's form, compiled for the Griffith erosion criterion
-        self.deepest_inside = None  # reference position (mm) of the node max_penetration found deepest
+        self.nodes = NodeProbe(self.V, model, self.shape, self.tip, self.erosion, scene.mesh.h_path,
+                               scene.needle.tip_radius_mm)
+        augmented = scene.contact.enforcement == "augmented-lagrangian"
+        self.multiplier = (ContactMultiplier(self.V, scene.penalty(), scene.penetration_tolerance(),
+                                             self.nodes.all_gaps, self.nodes.penetration) if augmented else None)
+        self.contact = PenaltyContact(self.shape, model.kind, scene.penalty(), self.tip,
+                                      self.multiplier.field if self.multiplier is not None else None)
         self.visco = Viscoelasticity(self.layers, msh, self.q_dev)
         self.layer_of_cell = self._layer_of_cell()
         self.points = (MaterialPoints(msh, self.layer_of_cell, self.layers, self.q_dev)
@@ -254,45 +253,6 @@ class Problem:
         if self.multiplier is not None:
             self.multiplier.load_state(state["multiplier"])
 
-    def erode(self, w: dolfinx.fem.Function, solver) -> bool:
-        """Erode now the core's cells that the balanced state w lets go (see :mod:`skinfem.erosion`): those past
-        their critical energy density (local criterion), or the whole front on trial (griffith: :meth:`keep_erosion`
-        decides once the body is balanced again; with the balancing ``solver`` a trial whose quadratic estimate
-        of the release falls short of SCREEN x its cost is undone at once); whether any went (the state must then be
-        balanced again)."""
-        erosion = self.erosion
-        assert erosion is not None, "erode() acts on the consumed core"
-        if erosion.criterion == "local":
-            erosion.update(w)
-            return erosion.apply() > 0
-        if self._potential is None:
-            self._potential = dolfinx.fem.form(self.energy(w))
-        self._potential_before = assemble_scalar(self._potential)
-        if erosion.trial(w) == 0:
-            return False
-        # the quadratic model's release: the trial cells' energy plus what one Newton step would release
-        # (a negative decrement, an indefinite tangent near an instability, is no estimate: the trial is solved)
-        decrement = solver.newton_decrement()
-        estimate = self._potential_before - assemble_scalar(self._potential) + decrement
-        if decrement >= 0.0 and estimate < SCREEN * erosion.trial_cost:
-            erosion.undo()
-            return False
-        return True
-
-    def keep_erosion(self, w: dolfinx.fem.Function) -> bool:
-        """After a trial erosion, with w balanced again: whether the potential energy it released pays for the
-        crack area it creates (Griffith); a trial that does not is undone (the caller restores w)."""
-        erosion = self.erosion
-        assert erosion is not None, "keep_erosion() acts on the consumed core"
-        if erosion.criterion == "local":
-            return True
-        released = self._potential_before - assemble_scalar(self._potential)
-        if released >= erosion.trial_cost:
-            erosion.keep(released)
-            return True
-        erosion.undo()
-        return False
-
     def mass(self, a, v):
         """Consistent mass form: integral of rho a.v (t/mm^3 x mm/s^2 x mm = N mm... per unit v), one integral over
         the mesh with a cellwise density (no layer integral mixes its rule with the material points')."""
@@ -379,90 +339,6 @@ class Problem:
     def contact_area_form(self, w):
         p = self.contact.pressure(self.kin.position(w))
         return self.on_surface(ufl.conditional(ufl.gt(p, 0.0), 1.0, 0.0))
-
-    def nodal_gaps(self, X: np.ndarray, nodes: np.ndarray, u) -> np.ndarray:
-        """Signed distance (mm) from the needle of the nodes ``nodes`` (reference coordinates X, one row each)
-        displaced by u."""
-        x = (X + u.x.array.reshape(-1, self.gdim)[nodes]).T
-        return signed_distance(self.shape, x, float(self.tip.value), self.model.kind, ops=NUMPY)
-
-    def _node_gaps(self, w) -> tuple[np.ndarray, np.ndarray | None]:
-        """(signed distance (mm) from the needle of every local dof node displaced by w, whether a living cell holds
-        each (None without erosion))."""
-        return self.nodal_gaps(self._dof_X, np.arange(self._dof_X.shape[0]), w), self._held()
-
-    def max_penetration(self, u) -> float:
-        """Largest penetration (mm) of the top-surface nodes into the needle (0 if none); with a consumed core, of
-        every node of a living cell; ``deepest_inside`` becomes that node's reference position (mm)."""
-        nodes, X = self._top()
-        held = self._held()
-        if held is not None:  # the living cells' nodes: the hole's walls, not the eroded cells' top
-            nodes = np.flatnonzero(held[: self.V.dofmap.index_map.size_local]).astype(nodes.dtype)
-            X = self._dof_X[nodes]
-        g = self.nodal_gaps(X, nodes, u)
-        i = int(np.argmin(g)) if g.size else -1
-        found = self.model.mesh.comm.allgather((float(-g[i]), X[i]) if g.size else (-np.inf, None))
-        pen, self.deepest_inside = max(found, key=lambda f: f[0])  # and that node's reference position (mm)
-        return max(0.0, pen)
-
-    @functools.cached_property
-    def _dof_X(self) -> np.ndarray:
-        """Reference positions (mm) of every local dof node."""
-        return self.V.tabulate_dof_coordinates()[:, : self.gdim]
-
-    def _top(self) -> tuple[np.ndarray, np.ndarray]:
-        """(the top surface's dof nodes, their reference positions)."""
-        if not hasattr(self, "_top_dofs"):
-            fdim = self.model.mesh.topology.dim - 1
-            self._top_dofs = dolfinx.fem.locate_dofs_topological(
-                self.V, fdim, self.model.facet_tags.find(FACETS["top"]))
-            self._top_X = self._dof_X[self._top_dofs]
-        return self._top_dofs, self._top_X
-
-    def _held(self) -> np.ndarray | None:
-        """Whether a living cell holds each of this rank's dof nodes (local, then ghost); None without erosion. The
-        nodes only eroded cells hold are no longer skin: their springs let them drift."""
-        if self.erosion is None:
-            return None
-        held = np.zeros(self._dof_X.shape[0], dtype=bool)
-        held[self.V.dofmap.list[self.erosion.living_cells()].ravel()] = True
-        return held
-
-    def surface_and_tip(self, u) -> tuple[float, float]:
-        """(height (mm, <= 0 when pushed down) of the skin's deformed surface where it leaves the needle: the
-        top-surface node nearest the axis that the needle does not touch; reference depth (mm) of the material
-        point just below the tip, in the current configuration) over all ranks. With a consumed core, of the nodes
-        living cells hold."""
-        top, top_X = self._top()
-        held = self._held()
-        if held is not None:
-            top, top_X = top[held[top]], top_X[held[top]]
-        g = self.nodal_gaps(top_X, top, u)
-        x = top_X + u.x.array.reshape(-1, self.gdim)[top]
-        free = g > 0.05 * self.scene.mesh.h_path
-        r = np.linalg.norm(x[:, :-1], axis=1)
-        rim = (float(r[free].min()), float(x[free][np.argmin(r[free]), -1])) if free.any() else (np.inf, 0.0)
-        X = self._dof_X[: self.V.dofmap.index_map.size_local]
-        cur = X + u.x.array.reshape(-1, self.gdim)[: X.shape[0]]
-        tip = float(self.tip.value)
-        # the material just below the tip: the highest node under it within half a tip radius of the axis, where it
-        # is now (an opened crack's faces have moved aside)
-        near = (np.linalg.norm(cur[:, :-1], axis=1) < 0.5 * self.scene.needle.tip_radius_mm) & (cur[:, -1] < tip)
-        if held is not None:
-            near &= held[: X.shape[0]]
-        if near.any():
-            k = int(np.argmax(np.where(near, cur[:, -1], -np.inf)))
-            under = (float(cur[k, -1]), float(-X[k, -1]))
-        else:
-            under = (-np.inf, np.inf)
-        comm = self.model.mesh.comm
-        rim_height = min(comm.allgather(rim))[1]
-        depth = max(comm.allgather(under))[1]
-        return rim_height, depth
-
-    def pressed(self, crack: SymmetryCrack, u, tol: float) -> np.ndarray:
-        """Mask of the crack nodes within ``tol`` (mm) of the needle surface (or inside it)."""
-        return self.nodal_gaps(crack.X, crack.nodes, u) < tol
 
     def stress_expression(self, w):
         """(von Mises stress (MPa), det F) per layer, as UFL expressions: list of (vm_i, J). With a Prony series,

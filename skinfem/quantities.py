@@ -116,7 +116,8 @@ class NeedleTravel(Quantity):
 class NeedleForces(Quantity):
     """The needle's axial force on the skin (N; friction and the backing included), the fixed supports' axial
     reaction (N; it balances the needle force at equilibrium), the friction and backing parts (N), the contact area
-    (mm^2) and the deepest penetration of a skin node into the needle (mm)."""
+    (mm^2) and the deepest penetration of a skin node into the needle (mm; ``deepest_at``: that node's reference
+    position, mm)."""
 
     def __init__(self, problem: Problem, w):
         self.p, self.w, self.k = problem, w, problem.model.replicas
@@ -139,6 +140,7 @@ class NeedleForces(Quantity):
         marker.x.array[dofs] = 1.0
         marker.x.scatter_reverse(dolfinx.la.InsertMode.add)
         self.fixed_z = np.flatnonzero(marker.x.array[:nown] > 0.0).astype(np.int32)
+        self.deepest_at: np.ndarray | None = None
 
     def columns(self) -> list[str]:
         return ["reaction_force_N", "support_reaction_N", "friction_force_N", "backing_force_N", "contact_area_mm2",
@@ -152,12 +154,13 @@ class NeedleForces(Quantity):
 
     def measure(self, step: Step, row: dict) -> dict:
         p, w, k = self.p, self.w, self.k
+        penetration, self.deepest_at = p.nodes.deepest(w)
         return dict(reaction_force_N=k * assemble_scalar(self.force),
                     support_reaction_N=k * self.support_reaction(),
                     friction_force_N=k * p.friction.force(w) if p.friction is not None else 0.0,
                     backing_force_N=k * assemble_scalar(self.backing) if self.backing is not None else 0.0,
                     contact_area_mm2=k * assemble_scalar(self.area),
-                    max_penetration_mm=p.max_penetration(w))
+                    max_penetration_mm=penetration)
 
 
 class TipPosition(Quantity):
@@ -174,7 +177,7 @@ class TipPosition(Quantity):
         return ["tip_below_deformed_surface_mm", "surface_dimple_mm", "tip_layer"]
 
     def measure(self, step: Step, row: dict) -> dict:
-        rim, material = self.p.surface_and_tip(self.w)
+        rim, material = self.p.nodes.surface_and_tip(self.w)
         below = rim - (self.gap - step.travel)
         layer = ("above" if below <= 0 or not np.isfinite(material)
                  else self.names[min(int(np.searchsorted(self.bottoms, material)), len(self.names) - 1)])
@@ -220,12 +223,63 @@ class Stresses(Quantity):
                 "min_det_F": comm.allreduce(jmin, op=MPI.MIN)}
 
 
+class Distortion(Quantity):
+    """Living cells the displacement has folded (``folded_cells``, -): the deformed map of a cell turned inside out
+    somewhere, det(I + grad u) <= 0 at one of its vertices, edge midpoints or centre, though it may stay positive at
+    the quadrature points the energy is integrated at. Such a cell holds no material configuration: the mesh cannot
+    follow the skin there (a carried layer squeezed round the tip). In r-z the in-plane map is checked (the hoop
+    stretch stays positive off the axis). Keeps the worst cell of the last step (``worst``) for the messages."""
+
+    def __init__(self, problem: Problem, w):
+        self.p = problem
+        msh = problem.model.mesh
+        cell = msh.basix_cell()
+        vertices = basix.geometry(cell)
+        edges = [vertices[e].mean(axis=0) for e in basix.topology(cell)[1]]
+        pts = np.vstack([vertices, edges, vertices.mean(axis=0, keepdims=True)])
+        grad = ufl.grad(w)
+        self.J_expr = dolfinx.fem.Expression(ufl.det(ufl.Identity(msh.geometry.dim) + grad), pts)
+        self.ncell = msh.topology.index_map(msh.topology.dim).size_local
+        self.cells = np.arange(self.ncell, dtype=np.int32)
+        self.w = w
+        self.worst: dict | None = None  # the most folded cell of the last step (all ranks), or None
+
+    def columns(self) -> list[str]:
+        return ["folded_cells"]
+
+    def measure(self, step: Step, row: dict) -> dict:
+        msh = self.p.model.mesh
+        cells = self.cells
+        if self.p.erosion is not None:  # eroded cells are no longer skin
+            cells = cells[self.p.erosion.cell_alive()[cells]]
+        J = self.J_expr.eval(msh, cells).reshape(cells.size, -1).min(axis=1) if cells.size else np.zeros(0)
+        folded = J <= 0.0
+        comm = msh.comm
+        count = comm.allreduce(int(folded.sum()), op=MPI.SUM)
+        self.worst = None
+        if folded.any():
+            k = int(np.argmin(J))
+            c = cells[k:k + 1]
+            X = dolfinx.mesh.compute_midpoints(msh, msh.topology.dim, c)[0]
+            gdim = msh.geometry.dim
+            x = X[:gdim] + self.w.eval(X.reshape(1, 3), c).ravel()[:gdim]
+            mine = (float(J[k]), X[:gdim].tolist(), x.tolist(), int(self.p.layer_of_cell[c[0]]))
+        else:
+            mine = (np.inf, [], [], -1)
+        best = min(comm.allgather(mine), key=lambda m: m[0])
+        if count:
+            self.worst = dict(det_F=best[0], X_mm=best[1], x_mm=best[2], layer=self.p.layers[best[3]].name)
+        return {"folded_cells": count}
+
+
 class CrackExtent(Quantity):
     """How far the skin is cut (mm below the undeformed surface): cracked from the surface down to, the deepest
     failed and the deepest damaged point, over every crack plane or the consumed core (0 without fracture); the
     farthest damaged point from the axis (mm); the crack area (mm^2, the traction-free surface of the whole body,
     a consumed core's hole walls and floor); the crack's lead (mm): how far below the needle's apex the front of
-    its cohesive zone on the path is (< 0: the apex presses on uncut skin; nan without a symmetry-plane crack)."""
+    its cohesive zone on the path is (< 0: the apex presses on uncut skin; nan without a symmetry-plane crack); the
+    consumed core's front loading (-): the largest strain energy density of its front cells over their W_c (below 1
+    the needle carries the core: nothing goes at the next step; nan without a core)."""
 
     def __init__(self, problem: Problem, w):
         self.p, self.w = problem, w
@@ -235,7 +289,7 @@ class CrackExtent(Quantity):
 
     def columns(self) -> list[str]:
         return ["crack_area_mm2", "crack_through_mm", "crack_failed_depth_mm", "crack_damaged_depth_mm",
-                "crack_damaged_radius_mm", "crack_lead_mm"]
+                "crack_damaged_radius_mm", "crack_lead_mm", "core_front_loading"]
 
     def measure(self, step: Step, row: dict) -> dict:
         p, w = self.p, self.w
@@ -247,10 +301,11 @@ class CrackExtent(Quantity):
         if self.hole is not None:  # the hole's walls and floor: the whole crack surface (x2 for the strip's mirror)
             area += p.model.replicas * assemble_scalar(self.hole)
         out = dict(crack_area_mm2=area, crack_through_mm=0.0, crack_failed_depth_mm=0.0, crack_damaged_depth_mm=0.0,
-                   crack_damaged_radius_mm=0.0, crack_lead_mm=np.nan)
+                   crack_damaged_radius_mm=0.0, crack_lead_mm=np.nan, core_front_loading=np.nan)
         tol = 0.1 * p.scene.mesh.h_path
         for c in p.cracks:
-            d = c.depths(comm, p.pressed(c, w, tol), path_radius=p.scene.needle.tip_radius_mm)
+            pressed = p.nodes.gaps(c.X, c.nodes, w) < tol  # the path's nodes on the needle (or in it)
+            d = c.depths(comm, pressed, path_radius=p.scene.needle.tip_radius_mm)
             out["crack_through_mm"] = max(out["crack_through_mm"], d[0])
             out["crack_failed_depth_mm"] = max(out["crack_failed_depth_mm"], d[1])
             out["crack_damaged_depth_mm"] = max(out["crack_damaged_depth_mm"], d[2])
@@ -261,7 +316,7 @@ class CrackExtent(Quantity):
         if p.erosion is not None:  # an eroded cell is a failed one: no softening zone to report apart
             through, deepest, radius = p.erosion.depths()
             out.update(crack_through_mm=through, crack_failed_depth_mm=deepest, crack_damaged_depth_mm=deepest,
-                       crack_damaged_radius_mm=radius)
+                       crack_damaged_radius_mm=radius, core_front_loading=p.erosion.front_ratio())
         return out
 
 

@@ -24,6 +24,7 @@ from . import mesh as meshing
 from . import regime as regimes
 from . import summary as summaries
 from .assembly import assemble_scalar
+from .erosion import FrontSettling
 from .hybrid import DynamicRelaxation, QuasiStaticWithSnaps, Relaxation
 from .impact import NeedleImpact
 from .newmark import GeneralizedAlpha
@@ -33,7 +34,7 @@ from .preflight import preflight
 from .preflight import warnings as preflight_warnings
 from .problem import Problem
 from .progress import Progress
-from .quantities import (ENERGY_TERMS, Clock, CrackExtent, Effort, EnergyAudit, Kinematics, NeedleForces,
+from .quantities import (ENERGY_TERMS, Clock, CrackExtent, Distortion, Effort, EnergyAudit, Kinematics, NeedleForces,
                          NeedleTravel, Registry, Step, Stresses, TipPosition)
 from .quasistatic import QuasiStatic
 from .stepping import Stepper, SteppingError, TimeControl
@@ -159,8 +160,8 @@ def _steppers(scene, problem, analysis: str, linear_solver: linear.LinearSolver,
         eroding = problem.erosion is not None
         force = dolfinx.fem.form(problem.force_form(problem.u)) if eroding else None
         loaded = (lambda: problem.model.replicas * assemble_scalar(force)) if eroding else None
-        stepper = QuasiStaticWithSnaps(static, skin, relax, settle=problem.erode if eroding else None,
-                                       keep=problem.keep_erosion if eroding else None, force=loaded)
+        settling = FrontSettling(problem.erosion, problem.energy) if problem.erosion is not None else None
+        stepper = QuasiStaticWithSnaps(static, skin, relax, settling=settling, force=loaded)
         return Steppers(stepper, skin, stepper.u_report, hybrid=stepper)
     if not impact:
         return Steppers(skin, skin, skin.u_alpha_out)
@@ -210,10 +211,11 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     impact, hybrid = steppers.impact, steppers.hybrid
     names = problem.model.layer_names
     registry = Registry([Clock(), NeedleTravel(scene.needle.initial_gap_mm), NeedleForces(problem, w),
-                         TipPosition(problem, w), Stresses(problem, w), CrackExtent(problem, w),
+                         TipPosition(problem, w), Stresses(problem, w), Distortion(problem, w), CrackExtent(problem, w),
                          EnergyAudit(problem, w, analysis != "quasi-static", skin, hybrid, impact),
                          Kinematics(problem, analysis, skin, motion, hybrid, impact), Effort(t_start)])
     audit, effort, stresses = registry[EnergyAudit], registry[Effort], registry[Stresses]
+    forces = registry[NeedleForces]
     totals = effort.totals  # the run's Newton, Krylov and cut-back counts (updated in place)
     layer_bottoms = list(zip(names, scene.skin.layer_bottoms_mm))  # each layer's cut-through and tip entry
     # the crack's edge nodes are held by the symmetry condition outside it: within one element counts as reached
@@ -286,7 +288,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
             say(line)
         else:
             progress.step(info, travel, row["reaction_force_N"], line)
-        check_state(row, scene, bool(problem.visco), info, audit.largest_work, problem.deepest_inside)
+        check_state(row, scene, bool(problem.visco), info, audit.largest_work, forces.deepest_at)
         checkpoint(info)
         if impact is not None:
             if travel >= motion.final_depth_mm:
@@ -337,7 +339,8 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
         say("skinfem: " + energy_balance(rows) + viscous)
         if (note := residual_warning(rows, bool(problem.visco))):
             say("skinfem: warning: " + note)
-        summary = summaries.summarise(scene, rows, found, result.wall, dofs, totals["newton"], energy_balance(rows))
+        summary = summaries.summarise(scene, rows, found, result.wall, dofs, totals["newton"], energy_balance(rows),
+                                      stepper.stop_reason)
         if out is not None:
             _on_every_rank(comm, lambda: (out / "summary.md").write_text(summaries.markdown(summary)), rank0=True)
         say(summaries.log_block(summary))

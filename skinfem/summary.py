@@ -26,8 +26,10 @@ def _material(needle) -> tuple[str, NeedleMaterial] | None:
     return name, NeedleMaterial(E, S, "the scene's values" if own else base.source)
 
 
-def summarise(scene, rows: list[dict], events: list, wall_s: float, dofs: int, newton: int, energy: str) -> dict:
-    """The summary's numbers (a dict; lengths in mm, forces in N, stresses in MPa)."""
+def summarise(scene, rows: list[dict], events: list, wall_s: float, dofs: int, newton: int, energy: str,
+              ended: str = "") -> dict:
+    """The summary's numbers (a dict; lengths in mm, forces in N, stresses in MPa); ``ended``: why the run ended
+    before its end time ("" if it did not)."""
     by = {e.name: e for e in events}
     last = rows[-1]
     peak = max(rows, key=lambda r: r["reaction_force_N"])
@@ -36,7 +38,7 @@ def summarise(scene, rows: list[dict], events: list, wall_s: float, dofs: int, n
                travel_mm=last["needle_travel_mm"], tip_depth_mm=last["needle_depth_mm"],
                cut_depth_mm=last.get("crack_through_mm", 0.0), largest_force_N=peak["reaction_force_N"],
                largest_force_travel_mm=peak["needle_travel_mm"], energy=energy,
-               max_stress_MPa={n: max(r[f"max_von_mises_MPa_{n}"] for r in rows) for n in names})
+               max_stress_MPa={n: max(r[f"max_von_mises_MPa_{n}"] for r in rows) for n in names}, ended=ended)
     out["inserted_fraction"] = out["cut_depth_mm"] / scene.needle.length_mm
     out["top_layer"] = names[0]
     if "insertion_force" in by:
@@ -66,6 +68,8 @@ def markdown(s: dict) -> str:
     per = " per mm of blade" if s["per_mm"] else ""
     lines = [f"# {s['title']}", "", f"Model: {s['model']}, {s['dofs']} DOFs, {s['steps']} steps, {s['newton']} Newton "
              f"iterations, {s['wall_s']:.1f} s wall.", ""]
+    if s.get("ended"):
+        lines += [f"**Ended before its end time**: {s['ended']}.", ""]
     if "breakthrough_force_N" in s:
         lines.append(f"- **Breakthrough force {1e3 * s['breakthrough_force_N']:.4g} mN{per}** at "
                      f"{1e3 * s['breakthrough_travel_mm']:.1f} um of travel (the largest force before the epidermis "
@@ -116,6 +120,8 @@ def log_block(s: dict) -> str:
     lines = [f"skinfem: summary: {head}; cut depth {1e3 * s['cut_depth_mm']:.1f} um; tip "
              f"{1e3 * s['tip_depth_mm']:.1f} um below the undeformed surface; largest force "
              f"{1e3 * s['largest_force_N']:.4g} mN{per}"]
+    if s.get("ended"):
+        lines.append(f"skinfem: ended before its end time: {s['ended']}")
     if not s["per_mm"]:
         m = s["chosen"] or min(s["margins"], key=lambda x: x.buckling_margin)
         which = "" if s["chosen"] else " (the weakest library material)"

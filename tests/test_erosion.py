@@ -54,6 +54,22 @@ def test_the_core_is_consumed_from_the_surface_down():
     assert rows[-1]["reaction_force_N"] < 0.9 * peak  # the consumed core no longer carries the tip
 
 
+def test_the_front_loading_rises_to_one_and_no_accepted_state_is_past_it():
+    """The front's loading (largest W / W_c over its cells) rises with the indentation while the core is intact; the
+    local criterion erodes every front cell that reaches 1 (within the step that takes it there: the hybrid
+    stepper settles the erosion before it accepts), so no accepted state holds a front past 1 unless the next step
+    erodes it."""
+    _, result = _run(True, 0.095)
+    rows = result.rows
+    loading = [r["core_front_loading"] for r in rows]
+    assert all(math.isfinite(x) and x >= 0.0 for x in loading)
+    first = next(i for i, r in enumerate(rows) if r["eroded_energy_mJ"] > 0.0)
+    assert first >= 5 and all(b > a for a, b in zip(loading[1:first], loading[2:first]))
+    assert 0.5 < loading[first - 1] < 1.0
+    for a, b in zip(rows, rows[1:]):
+        assert a["core_front_loading"] < 1.0 or b["eroded_energy_mJ"] > a["eroded_energy_mJ"]
+
+
 def test_eroded_energy_and_balance():
     scene, result = _run(True, 0.095)
     rows = result.rows
@@ -113,12 +129,12 @@ def test_the_nodes_only_eroded_cells_hold_are_not_the_surface():
     scene = load_scene(SCENE, COARSE + ["cohesive.enabled=true"])
     problem = Problem(scene, meshing.build(scene, MPI.COMM_WORLD))
     u, e = problem.u, problem.erosion
-    assert abs(problem.surface_and_tip(u)[0]) < 1e-12  # undeformed: the surface beside the needle is at z = 0
+    assert abs(problem.nodes.surface_and_tip(u)[0]) < 1e-12  # undeformed: the surface beside the needle is at z = 0
     e._set_alive(e.core[e._front()], 0.0)  # the core's top row eroded
-    drifting = ~problem._held()
+    drifting = ~problem.nodes.held()
     assert drifting.any()
     u.x.array.reshape(-1, problem.gdim)[drifting, -1] = -0.08
-    rim, below = problem.surface_and_tip(u)
+    rim, below = problem.nodes.surface_and_tip(u)
     assert abs(rim) < 1e-12 and below > 0.0  # the hole's rim, and the floor of living cells under the tip
 
 
