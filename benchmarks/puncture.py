@@ -27,6 +27,7 @@ import sys
 from datetime import date
 from pathlib import Path
 
+from skinfem import physics
 from skinfem.events import force_at_depth
 from skinfem.scene import load_scene
 from skinfem.simulation import run_or_stop
@@ -40,7 +41,7 @@ def one(label: str, extra: list[str]) -> dict:
     r, status = run_or_stop(scene, log=lambda m: None)
     ev = r.events_by_name
     peak, punct = ev.get("insertion_force"), ev.get("epidermis_puncture")
-    row = dict(run=label, h_um=scene.mesh.h_path * 1e3, K_N_per_mm3=scene.cohesive_law().K, dofs=r.dofs,
+    row = dict(run=label, h_um=scene.mesh.h_path * 1e3, K_N_per_mm3=physics.cohesive_law(scene).K, dofs=r.dofs,
                wall_s=r.wall, steps=r.steps, newton=r.newton, cutbacks=r.cutbacks,
                peak_force_N_per_mm=peak.reaction_force_N if peak else float("nan"),
                peak_depth_um=peak.needle_depth_mm * 1e3 if peak else float("nan"),
@@ -124,7 +125,7 @@ def main() -> None:
         rows = [one(f"h {h * 1e3:g} um", [f"mesh.size_path_mm={h}"]) for h in (0.008, 0.0057, 0.004)]
         text += ["", "Mesh (reference: the finest)", "", table(rows, rows[-1])]
     if what in ("stiffness", "all"):
-        base = load_scene(SCENE, COMMON + ["mesh.size_path_mm=0.008"]).cohesive_law().K
+        base = physics.cohesive_law(load_scene(SCENE, COMMON + ["mesh.size_path_mm=0.008"])).K
         rows = [one(f"K x {f:g}", ["mesh.size_path_mm=0.008", f"cohesive.stiffness_N_per_mm3={base * f}"])
                 for f in (1.0, 0.1, 10.0)]
         rows.append(one("paper as printed (delta0 0.091 mm: K 8.06)", [

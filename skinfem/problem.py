@@ -13,7 +13,7 @@ import dolfinx.fem.petsc
 import numpy as np
 import ufl
 
-from . import ogden
+from . import ogden, physics
 from .cohesive import SymmetryCrack
 from .contact import ContactMultiplier, PenaltyContact
 from .erosion import CoreErosion
@@ -53,9 +53,9 @@ class Problem:
         self.nodes = NodeProbe(self.V, model, self.shape, self.tip, self.erosion, scene.mesh.h_path,
                                scene.needle.tip_radius_mm)
         augmented = scene.contact.enforcement == "augmented-lagrangian"
-        self.multiplier = (ContactMultiplier(self.V, scene.penalty(), scene.penetration_tolerance(),
+        self.multiplier = (ContactMultiplier(self.V, physics.penalty(scene), physics.penetration_tolerance(scene),
                                              self.nodes.all_gaps, self.nodes.penetration) if augmented else None)
-        self.contact = PenaltyContact(self.shape, model.kind, scene.penalty(), self.tip,
+        self.contact = PenaltyContact(self.shape, model.kind, physics.penalty(scene), self.tip,
                                       self.multiplier.field if self.multiplier is not None else None)
         self.visco = Viscoelasticity(self.layers, msh, self.q_dev)
         self.layer_of_cell = self._layer_of_cell()
@@ -79,7 +79,7 @@ class Problem:
                          if self.erosion is not None else None)
         self.bcs = self._boundary_conditions()
         mu_f = scene.contact.friction_coefficient
-        self.friction = (CoulombFriction(self.contact, mu_f, scene.friction_slip(), self.V, self.kin.position,
+        self.friction = (CoulombFriction(self.contact, mu_f, physics.friction_slip(scene), self.V, self.kin.position,
                                          self.on_surface, self.axis) if mu_f > 0.0 else None)
 
     def _cracks(self) -> list[SymmetryCrack]:
@@ -87,13 +87,13 @@ class Problem:
             return []
         planes = {"plane-strain": ["crack_x"], "half": ["crack_y"],
                   "quarter": ["crack_x", "crack_y"][: self.scene.cohesive.planes]}[self.scene.skin.model]
-        law = self.scene.cohesive_law()
+        law = physics.cohesive_law(self.scene)
         cracks = []
         for name in planes:
             cracks.append(SymmetryCrack(law, self.V, self.model.facet_tags, FACETS[name],
                                         axis=0 if name == "crack_x" else 1, weight=self.w, name=name,
                                         viscosity=self.scene.cohesive.viscosity_s,
-                                        layer_laws=self.scene.layer_laws(),
+                                        layer_laws=physics.layer_laws(self.scene),
                                         notch=self.scene.cohesive.notch_depth_mm))
         return cracks
 
@@ -105,7 +105,7 @@ class Problem:
         density = []
         for i, layer in enumerate(self.layers):
             W = self.laws[i].energy(F) + ogden.volumetric_energy(F, layer.bulk_modulus)
-            density.append((layer_tag(i, True), W, self.scene.erosion_energy_density(layer.name)))
+            density.append((layer_tag(i, True), W, physics.erosion_energy_density(self.scene, layer.name)))
         top = self.model.facet_tags.find(FACETS["top"])
         return CoreErosion(self.model.mesh, self.model.cell_tags, top, density, self.u, self.w,
                            max(layer.shear_modulus for layer in self.layers), self.q_dev,

@@ -641,6 +641,8 @@ class Scene(_Strict):
 
     @model_validator(mode="after")
     def _consistent(self) -> "Scene":
+        from . import physics  # the cohesive laws the scene implies must be buildable (checked before meshing)
+
         skin, needle, mesh, motion = self.skin, self.needle, self.mesh, self.motion
         depth = skin.depth_mm
         end_travel = motion.max_travel - needle.initial_gap_mm
@@ -713,7 +715,7 @@ class Scene(_Strict):
                 raise ValueError(f"cohesive.planes = 2 (cross-shaped crack) needs skin.model = 'quarter', "
                                  f"not {skin.model!r}")
             try:
-                self.cohesive_law()
+                physics.cohesive_law(self)
             except ValueError as err:
                 raise ValueError(f"cohesive: {err} (cohesive.stiffness_N_per_mm3 or stiffness_factor)") from None
         names = [layer.name for layer in skin.layers]
@@ -721,7 +723,7 @@ class Scene(_Strict):
             if name not in names:
                 raise ValueError(f"cohesive.layers: {name!r} is not a skin layer (layers: {', '.join(names)})")
             try:
-                self.cohesive_law(name)
+                physics.cohesive_law(self, name)
             except ValueError as err:
                 raise ValueError(f"cohesive.layers.{name}: {err}") from None
         if motion.drive == "impact" and self.contact.enforcement == "augmented-lagrangian":
@@ -738,65 +740,11 @@ class Scene(_Strict):
             raise ValueError(f"solver.dt_min_s = {self.solver.dt_min_s} must be < dt_max_s = {self.solver.dt_max_s}")
         return self
 
-    def cohesive_law(self, layer: str | None = None):
-        """The crack faces' :class:`skinfem.cohesive.BilinearBK` law (MPa, N/mm, N/mm^3), or that of the named
-        layer's part of the crack: the section's law unless ``cohesive.layers`` gives the layer its own, whose
-        stiffness then scales with that layer's modulus (see :class:`Cohesive`)."""
-        import dataclasses
-
-        from .cohesive import BilinearBK
-
-        c = self.cohesive
-        own = c.layers.get(layer) if layer is not None else None
-        basis = next(la for la in self.skin.layers if la.name == layer) if own else self.top_layer
-        E = basis.youngs_modulus
-        law = BilinearBK.from_section(c, c.stiffness_N_per_mm3 or c.stiffness_factor * E / self.mesh.h_path)
-        if own is None:
-            return law
-        return dataclasses.replace(law, Tn=own.normal_strength_MPa or law.Tn,
-                                   Gn=1e-3 * own.normal_toughness_J_per_m2 if own.normal_toughness_J_per_m2 else law.Gn)
-
     @property
     def consumes_core(self) -> bool:
         """Whether the needle's path fails as a consumed core (see :mod:`skinfem.erosion`), not as crack planes."""
         m = self.cohesive.mechanism
         return m == "consumed-core" or (m == "auto" and self.skin.model == "axisymmetric")
-
-    def erosion_energy_density(self, layer: str) -> float:
-        """The consumed core's critical strain energy density in the named layer (MPa): Gc times the wall a unit
-        volume of the core opens, 2 Gc / Rc for a cylinder (axisymmetric, 3D), Gc / Rc for the plane-strain strip, with
-        Gc its shear toughness (N/mm) and Rc the cohesive radius (mm): see :mod:`skinfem.erosion`."""
-        own = self.cohesive.layers.get(layer)
-        G = (own.shear_toughness_J_per_m2 if own and own.shear_toughness_J_per_m2
-             else self.cohesive.shear_toughness_J_per_m2)
-        walls = 1.0 if self.skin.model == "plane-strain" else 2.0  # wall per volume: 1 / Rc (strip), 2 / Rc (cylinder)
-        return walls * 1e-3 * G / self.cohesive.radius_mm
-
-    def layer_laws(self) -> list[tuple[float, object]]:
-        """[(depth of the layer's bottom (mm), its cohesive law)] from the top down."""
-        return [(b, self.cohesive_law(layer.name)) for b, layer in zip(self.skin.layer_bottoms_mm, self.skin.layers)]
-
-    @property
-    def top_layer(self) -> Layer:
-        return self.skin.layers[0]
-
-    def penalty(self) -> float:
-        """Contact penalty stiffness in N/mm^3 (see :class:`Contact`)."""
-        if self.contact.penalty_N_per_mm3 is not None:
-            return self.contact.penalty_N_per_mm3
-        return self.contact.penalty_factor * self.top_layer.youngs_modulus / self.mesh.h_path
-
-    def penetration_tolerance(self) -> float:
-        """The augmented Lagrangian's penetration tolerance within a step (mm; see :class:`Contact`)."""
-        c = self.contact
-        if c.penetration_tolerance_mm is not None:
-            return c.penetration_tolerance_mm
-        return 0.02 * self.needle.tip_radius_mm
-
-    def friction_slip(self) -> float:
-        """The slip (mm) over which friction is regularised (see :class:`Contact`)."""
-        c = self.contact
-        return c.friction_slip_mm if c.friction_slip_mm is not None else 0.01 * self.mesh.h_path
 
     def to_toml(self) -> str:
         """The resolved scene (every default filled in) as TOML."""

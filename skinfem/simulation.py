@@ -19,7 +19,7 @@ from mpi4py import MPI
 
 from . import checkpoint as checkpoints
 from . import events as puncture_events
-from . import linear
+from . import linear, physics
 from . import mesh as meshing
 from . import regime as regimes
 from . import summary as summaries
@@ -243,7 +243,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     history = History(out / "history.csv", columns, comm, rows) if out is not None else _Memory(columns)
     fields = Fields(out / "fields.xdmf", problem, fields_kept) if (out is not None and scene.output.xdmf) else None
     say(f"skinfem: {scene.skin.model} model, {dofs} DOFs, P{scene.mesh.degree}, {analysis}"
-        f"{', impact' if impact else ''}, penalty {scene.penalty():.3g} N/mm^3, to t = {motion.end_time:.4g} s")
+        f"{', impact' if impact else ''}, penalty {physics.penalty(scene):.3g} N/mm^3, to t = {motion.end_time:.4g} s")
     clock = dict(last=time.perf_counter())
     progress = Progress(motion.end_time, comm.rank, quiet, t0=start["t0"])
 
@@ -385,7 +385,7 @@ def check_state(row: dict, scene, viscous: bool, info, W: float, where=None) -> 
     if row["max_penetration_mm"] > PIERCED * R:
         at = "" if where is None else f" at the node ({', '.join(f'{1e3 * c:.4g}' for c in where)}) um of the reference"
         msg = (f"the needle pierced the contact surface{at}: penetration {row['max_penetration_mm'] * 1e3:.3g} um > "
-               f"{PIERCED:g} x tip radius (penalty {scene.penalty():.3g} N/mm^3 too soft for the surface's "
+               f"{PIERCED:g} x tip radius (penalty {physics.penalty(scene):.3g} N/mm^3 too soft for the surface's "
                f"deformation here; raise contact.penalty_factor, or enforce the contact by "
                f"contact.enforcement = 'augmented-lagrangian': refining raises the penalty only as 1/h)")
     if not viscous and W > 0 and row["energy_residual_mJ"] < -CREATED * W:

@@ -15,6 +15,7 @@ import pytest
 from conftest import run_once
 
 from skinfem.cutting import law_for, measure, wedge_lead
+from skinfem import physics
 from skinfem.scene import load_scene
 
 SCENE = Path(__file__).resolve().parent.parent / "demos" / "wedge_cutting.toml"
@@ -59,5 +60,5 @@ def test_a_brittle_block_is_cut_ahead_of_the_blade_in_steady_state():
     # crack takes Gc per unit of new area (to 5 %: the failed area grows a node's share of an element at a time; its
     # rate is a slope fitted over the window)
     assert m.balance_error < 0.02
-    Gc = scene.cohesive_law().Gn
+    Gc = physics.cohesive_law(scene).Gn
     assert m.fracture == pytest.approx(Gc * m.area_rate, rel=0.05)

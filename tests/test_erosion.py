@@ -17,6 +17,8 @@ from pathlib import Path
 import pytest
 from conftest import run_once
 
+from skinfem import physics
+
 SCENE = Path(__file__).resolve().parent.parent / "demos" / "paper.toml"
 COARSE = ['solver.analysis="hybrid"', 'solver.snap="dynamic-relaxation"', "solver.dt_max_s=0.02",
           "solver.dt_initial_s=0.01", "mesh.size_path_mm=0.01", "output.xdmf=false", "output.render=false",
@@ -74,7 +76,7 @@ def test_eroded_energy_and_balance():
     scene, result = _run(True, 0.095)
     rows = result.rows
     # 2 Gc / Rc with the paper's mode II toughness, 33.664 J/m^2 = 0.033664 N/mm, and Rc = 25 um: 2.69 MPa
-    assert math.isclose(scene.erosion_energy_density("epidermis"), 2 * 33.664e-3 / 0.025)
+    assert math.isclose(physics.erosion_energy_density(scene, "epidermis"), 2 * 33.664e-3 / 0.025)
     eroded = [r["eroded_energy_mJ"] for r in rows]
     assert eroded[-1] > 0.0 and all(b >= a for a, b in zip(eroded, eroded[1:]))  # dissipated for good
     for r in rows:  # the rest's released energy is lost in the quasi-static steps, never created
@@ -103,7 +105,7 @@ def test_plane_strain_strip_is_consumed_from_the_surface_down_within_it():
     scene, result = run_once(SCENE, COARSE + ["cohesive.enabled=true", 'skin.model="plane-strain"',
                                               'cohesive.mechanism="consumed-core"', "motion.final_depth_mm=0.07",
                                               "cohesive.shear_toughness_J_per_m2=0.5"])
-    assert math.isclose(scene.erosion_energy_density("epidermis"), 0.5e-3 / 0.025)
+    assert math.isclose(physics.erosion_energy_density(scene, "epidermis"), 0.5e-3 / 0.025)
     assert scene.consumes_core and math.isnan(result.rows[-1]["crack_lead_mm"])  # no crack line to lead
     rows = result.rows
     first = next(i for i, r in enumerate(rows) if r["crack_failed_depth_mm"] > 0.0)
@@ -148,7 +150,7 @@ def test_the_3d_quarter_core_erodes_as_the_axisymmetric_one():
     _, axi = run_once(SCENE, common)
     scene, quarter = run_once(SCENE, common + ['skin.model="quarter"', 'cohesive.mechanism="consumed-core"',
                                                "mesh.size_far_mm=0.1", "mesh.fine_radius_mm=0.04"])
-    assert math.isclose(scene.erosion_energy_density("epidermis"), 2 * 2e-3 / 0.025)
+    assert math.isclose(physics.erosion_energy_density(scene, "epidermis"), 2 * 2e-3 / 0.025)
     first = [next(i for i, r in enumerate(run.rows) if r["eroded_energy_mJ"] > 0.0) for run in (axi, quarter)]
     assert first[0] == first[1]
     a, q = axi.rows[first[0]], quarter.rows[first[1]]

@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 from conftest import run_once
 
+from skinfem import physics
 from skinfem.scene import load_scene
 from skinfem.simulation import run
 
@@ -49,7 +50,7 @@ def test_epidermis_splits_with_a_force_drop(punctured):
 def test_energy_balance_and_dissipation(punctured):
     scene, result = punctured
     rows = result.rows
-    law = scene.cohesive_law()
+    law = physics.cohesive_law(scene)
     peak = next(i for i, r in enumerate(rows) if r["time_s"] >= result.events_by_name["insertion_force"].time_s)
     for r in rows[1:peak + 1]:  # quasi-static part: numerical dissipation negligible, balance within 2 %
         assert abs(r["energy_residual_mJ"]) < 0.02 * r["external_work_mJ"]

@@ -65,7 +65,7 @@ def test_plane_strain_summary_states_why_no_margins(tmp_path):
 def test_summary_gives_the_surface_dimple_at_puncture():
     """The puncture line names the travel of the epidermis puncture and the surface dimple of that very row."""
     from skinfem import events
-    from skinfem.summary import markdown, summarise
+    from skinfem.summary import log_block, markdown, summarise
 
     scene = skinfem.load(None, motion={"final_depth_mm": 0.05})
 
@@ -81,6 +81,10 @@ def test_summary_gives_the_surface_dimple_at_puncture():
     s = summarise(scene, rows, found, 1.0, 100, 10, "energy: fine")
     assert s["puncture_travel_mm"] == 0.03 and s["puncture_dimple_mm"] == 0.0123
     assert "30.0 um of travel, the surface round the needle 12.3 um down then" in markdown(s)
+    assert "Ended before its end time" not in markdown(s)
+    ended = summarise(scene, rows, found, 1.0, 100, 10, "energy: fine", "the needle rebounded clear of the skin")
+    assert "**Ended before its end time**: the needle rebounded clear of the skin." in markdown(ended)
+    assert "ended before its end time: the needle rebounded" in log_block(ended)
 
 
 def test_the_margins_leave_out_what_the_backing_carries():
