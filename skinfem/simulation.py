@@ -266,6 +266,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     def on_step(info):
         af = 0.0 if analysis == "quasi-static" else (hybrid or skin).af
         # the travel of the accepted solve: the alpha-level if dynamic
+        check_multiplier(problem, w, history.rows[-1]["time_s"] if history.rows else 0.0, info.dt)
         row = registry.measure(Step(info, info.time - af * info.dt, problem.travel))
         travel = row["needle_travel_mm"]
         _on_every_rank(comm, lambda: history.append(row))
@@ -374,6 +375,9 @@ def _on_every_rank(comm: MPI.Comm, write, rank0: bool = False) -> None:
 PIERCED = 0.25
 #: Energy created beyond this fraction of the largest work (the residual is numerical dissipation, >= 0): broken.
 CREATED = 0.5
+#: The augmented Lagrangian's multiplier has run away past this multiple of the stiffest layer's bulk modulus: no
+#: contact pressure the skin can bear (the volumetric law's pressure kappa ln J reaches it at J = e^-RUNAWAY).
+RUNAWAY = 100.0
 
 
 def check_state(row: dict, scene, viscous: bool, info, W: float, where=None) -> None:
@@ -393,6 +397,25 @@ def check_state(row: dict, scene, viscous: bool, info, W: float, where=None) -> 
                f"(kinetic {row['kinetic_energy_mJ']:.3g} mJ)")
     if msg:
         raise SteppingError(msg, info.time, info.dt, msg)
+
+
+def check_multiplier(problem: Problem, w, t_last: float, dt: float) -> None:
+    """Stop a run whose augmented-Lagrangian multiplier has run away (RUNAWAY x the stiffest bulk modulus): a node
+    the contact cannot push out gathers pressure pass after pass, and the state it gives is no contact solution
+    (raises SteppingError before the state is reported, naming the node; ``t_last``: the last reported time, s)."""
+    m = problem.multiplier
+    if m is None:
+        return
+    bound = RUNAWAY * max(layer.bulk_modulus for layer in problem.layers)
+    lam, X, gap = m.largest(problem.nodes.X, w)
+    if lam > bound:
+        at = ", ".join(f"{round(1e3 * c, 1) + 0.0:.1f}" for c in X)
+        msg = (f"the contact multiplier ran away: {lam:.3g} MPa at the node ({at}) um of the reference, "
+               f"{1e3 * gap:.3g} um from the needle, beyond {RUNAWAY:g} x the stiffest layer's bulk modulus "
+               f"({bound:.3g} MPa): the contact cannot hold that node (a crushed or folded cell beside the tip: see "
+               f"folded_cells); this state is not reported. Enforce the contact by contact.enforcement = 'penalty' "
+               f"here")
+        raise SteppingError(msg, t_last, dt, msg)
 
 
 def run_or_stop(scene, out=None, log=None) -> tuple[RunResult, str]:
