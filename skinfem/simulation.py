@@ -501,6 +501,8 @@ def _render(problem, vm_cells, path, title, say, final_window: bool = False) -> 
     size = min(sc.skin.radius_mm, max(4.0 * problem.shape.contact_radius_at(max(depth, 0.0)), 2.0 * depth) + 0.05)
     window = (size, min(sc.skin.depth_mm, 1.5 * size))
     pts = problem.shape.outline()
+    if sc.needle.backing_radius_mm is not None:  # the patch's backing: its face through the needle's base
+        pts = np.vstack([pts, [[min(sc.needle.backing_radius_mm, size), sc.needle.length_mm]]])
     outline = np.c_[pts[:, 0], pts[:, 1] + float(problem.tip.value)]
     outline = outline[(outline[:, 0] <= size) & (outline[:, 1] <= 0.3 * size)]
     plane = None
