@@ -81,7 +81,7 @@ class ContactMultiplier:
     """The augmented Lagrangian's lambda (MPa): a scalar Lagrange Function with the displacement's nodes, updated at
     the nodes from their signed distances after each accepted step, and within a step (a
     :class:`skinfem.stepping.Constraint`) while a node is more than ``tolerance`` (mm) inside the needle.
-    ``gaps(w)``: (the signed distances (mm) of every local node displaced by w, whether each can touch the needle or
+    ``gaps(w)``: (the signed distances (mm) of every local node displaced by w, whether the contact acts on each or
     None: all); ``penetration(w)``: the deepest penetration (mm) over all ranks."""
 
     def __init__(self, V: dolfinx.fem.FunctionSpace, penalty: float, tolerance: float, gaps, penetration):
@@ -97,8 +97,9 @@ class ContactMultiplier:
         self._next: np.ndarray | None = None  # the update of the last accepted state, in force from the next step
 
     def _uzawa(self, w) -> np.ndarray:
-        """lambda <- <lambda - k g>_+ at every local node (ghosts included) displaced by w; 0 at the nodes that
-        cannot touch the needle (e.g. those only eroded cells hold)."""
+        """lambda <- <lambda - k g>_+ at every local node (ghosts included) displaced by w; 0 at the nodes the
+        contact cannot act on (those only eroded cells hold, and those inside a living body: a multiplier gathered
+        there, where no pressure pushes the node out, would act at once when a cell beside it goes)."""
         gaps, surface = self.gaps(w)
         lam = np.maximum(self.field.x.array - self.penalty * gaps, 0.0)
         if surface is not None:

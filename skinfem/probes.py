@@ -42,10 +42,26 @@ class NodeProbe:
         held[self.V.dofmap.list[self.erosion.living_cells()].ravel()] = True
         return held
 
+    def touchable(self) -> np.ndarray | None:
+        """Whether the needle's contact can act on each of this rank's dof nodes (local, then ghost): with a
+        consumed core, the nodes on a living cell's top facet and every node of a living cell next to the hole (the
+        faces the contact integrates over, :meth:`skinfem.problem.Problem.on_surface`); None without erosion (the
+        contact's surfaces are fixed). A node inside a living body (one a folded cell lets into the needle) is not:
+        no pressure reaches it until a cell beside it goes."""
+        held = self.held()
+        if held is None:
+            return None
+        assert self.erosion is not None
+        touch = np.zeros(self.X.shape[0], dtype=bool)
+        touch[self.top] = held[self.top]
+        near = np.flatnonzero(self.erosion.near.x.array[self.erosion._dof] > 0.5)
+        touch[self.V.dofmap.list[near].ravel()] = True
+        return touch
+
     def all_gaps(self, w) -> tuple[np.ndarray, np.ndarray | None]:
-        """(signed distance (mm) from the needle of every local dof node displaced by w, whether a living cell holds
-        each (None without erosion))."""
-        return self.gaps(self.X, np.arange(self.X.shape[0]), w), self.held()
+        """(signed distance (mm) from the needle of every local dof node displaced by w, whether the contact can act
+        on each (:meth:`touchable`; None without erosion))."""
+        return self.gaps(self.X, np.arange(self.X.shape[0]), w), self.touchable()
 
     def deepest(self, u) -> tuple[float, np.ndarray | None]:
         """(largest penetration (mm) of the top-surface nodes into the needle, 0 if none; with a consumed core, of

@@ -45,3 +45,34 @@ def test_a_runaway_multiplier_stops_the_run_naming_its_node(problem):
     assert f"{2.0 * bound:.3g} MPa at the node (0.0, 0.0) um of the reference" in text
     assert f"{1e3 * gap:.3g} um from the needle" in text
     m.field.x.array[:] = 0.0
+
+
+def test_the_multiplier_gathers_only_where_the_contact_acts():
+    """With a consumed core, a node inside the living body that is pushed into the needle (as a folded cell lets one)
+    gathers no multiplier: no pressure reaches it, and what it gathered would act at once when a cell beside it goes
+    (trial N's runaway). A node on the contact's surface, pushed in as far, does; once the cells above the inner node
+    go, it is on the hole's floor and gathers too."""
+    import dolfinx
+    from mpi4py import MPI
+
+    from skinfem import mesh as meshing
+    from skinfem.problem import Problem
+    from skinfem.scene import load_scene
+
+    scene = load_scene(SCENE, ["mesh.size_path_mm=0.02", 'contact.enforcement="augmented-lagrangian"',
+                               "cohesive.enabled=true"])
+    problem = Problem(scene, meshing.build(scene, MPI.COMM_WORLD))
+    m, X = problem.multiplier, problem.nodes.X
+    surface = int(np.argmin(np.linalg.norm(X - np.array([0.0, 0.0]), axis=1)))
+    inner = int(np.argmin(np.linalg.norm(X - np.array([0.0, -0.06]), axis=1)))
+    u = dolfinx.fem.Function(problem.V)
+    uz = u.x.array.reshape(-1, 2)[:, 1]
+    uz[surface], uz[inner] = 0.001, -X[inner, 1] + 0.001  # both 1 um into the needle, above the skin's top
+    m.update(u)
+    lam = m.state()["lambda"].x.array
+    assert lam[surface] == pytest.approx(m.penalty * 0.001, rel=1e-6) and lam[inner] == 0.0
+    e = problem.erosion
+    above = e.core[(e._bottom[e.core] <= -X[inner, 1] + 1e-9)]  # the core's cells above the inner node
+    e._set_alive(above, 0.0)
+    m.update(u)
+    assert m.state()["lambda"].x.array[inner] == pytest.approx(m.penalty * 0.001, rel=1e-6)
