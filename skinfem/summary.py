@@ -39,6 +39,10 @@ def summarise(scene, rows: list[dict], events: list, wall_s: float, dofs: int, n
                cut_depth_mm=last.get("crack_through_mm", 0.0), largest_force_N=peak["reaction_force_N"],
                largest_force_travel_mm=peak["needle_travel_mm"], energy=energy,
                max_stress_MPa={n: max(r[f"max_von_mises_MPa_{n}"] for r in rows) for n in names}, ended=ended)
+    folded = [r for r in rows if r.get("folded_cells", 0) > 0]
+    if folded:  # steps whose mesh no longer follows the skin somewhere (skinfem.quantities.Distortion)
+        out.update(folded_steps=len(folded), folded_from_mm=folded[0]["needle_travel_mm"],
+                   folded_most=max(r["folded_cells"] for r in folded))
     out["inserted_fraction"] = out["cut_depth_mm"] / scene.needle.length_mm
     out["top_layer"] = names[0]
     if "insertion_force" in by:
@@ -89,7 +93,11 @@ def markdown(s: dict) -> str:
               f"- Largest needle force {1e3 * s['largest_force_N']:.4g} mN{per} at "
               f"{1e3 * s['largest_force_travel_mm']:.1f} um of travel.",
               "- Largest von Mises stress: " + ", ".join(f"{k} {v:.3g} MPa" for k, v in s["max_stress_MPa"].items())
-              + ".", f"- Energy balance: {s['energy'].split(': ', 1)[-1]}.", ""]
+              + ".", f"- Energy balance: {s['energy'].split(': ', 1)[-1]}.",
+              *([f"- Folded cells (turned inside out between their quadrature points: the mesh no longer follows the "
+                 f"skin there) in {s['folded_steps']} of {s['steps']} steps from {1e3 * s['folded_from_mm']:.1f} um "
+                 f"of travel, at most {s['folded_most']} at once: the stresses and forces there are the mesh's, "
+                 "not the skin's."] if "folded_steps" in s else []), ""]
     if s["per_mm"]:
         lines.append("Safety margins: not evaluated in plane strain (a blade buckles as a plate, and the forces "
                      "are per mm of blade).")

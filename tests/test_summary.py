@@ -81,7 +81,11 @@ def test_summary_gives_the_surface_dimple_at_puncture():
     s = summarise(scene, rows, found, 1.0, 100, 10, "energy: fine")
     assert s["puncture_travel_mm"] == 0.03 and s["puncture_dimple_mm"] == 0.0123
     assert "30.0 um of travel, the surface round the needle 12.3 um down then" in markdown(s)
-    assert "Ended before its end time" not in markdown(s)
+    assert "Ended before its end time" not in markdown(s) and "Folded cells" not in markdown(s)
+    for r, n in zip(rows, (0, 2, 5, 0)):
+        r["folded_cells"] = n
+    folded = markdown(summarise(scene, rows, found, 1.0, 100, 10, "energy: fine"))
+    assert "Folded cells (" in folded and "in 2 of 4 steps from 20.0 um of travel, at most 5 at once" in folded
     ended = summarise(scene, rows, found, 1.0, 100, 10, "energy: fine", "the needle rebounded clear of the skin")
     assert "**Ended before its end time**: the needle rebounded clear of the skin." in markdown(ended)
     assert "ended before its end time: the needle rebounded" in log_block(ended)
