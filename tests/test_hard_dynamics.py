@@ -25,8 +25,10 @@ def run_or_stop(overrides):
 
 
 def finite(rows) -> bool:
-    """Every number of every row finite (the crack's lead is NaN by definition where there is no crack plane)."""
-    return all(math.isfinite(v) for r in rows for k, v in r.items() if isinstance(v, float) and k != "crack_lead_mm")
+    """Every number of every row finite (NaN by definition: the crack's lead where there is no crack plane, the
+    core front's loading where there is no consumed core)."""
+    undefined = ("crack_lead_mm", "core_front_loading")
+    return all(math.isfinite(v) for r in rows for k, v in r.items() if isinstance(v, float) and k not in undefined)
 
 
 def test_impact_10_m_per_s_default_mesh():
