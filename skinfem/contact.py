@@ -129,20 +129,6 @@ class ContactMultiplier:
         self.passes += 1
         return True
 
-    def largest(self, X: np.ndarray, w) -> tuple[float, list[float], float]:
-        """(the largest lambda (MPa) over all ranks, its node's reference position (mm, X: the dof nodes'), that
-        node's signed distance from the needle (mm) at the displacement w)."""
-        comm = self.field.function_space.mesh.comm
-        n = self.field.function_space.dofmap.index_map.size_local
-        lam = self.field.x.array[:n]
-        if n:
-            i = int(np.argmax(lam))
-            gaps, _ = self.gaps(w)
-            mine = (float(lam[i]), X[i].tolist(), float(gaps[i]))
-        else:
-            mine = (-np.inf, [], np.nan)
-        return max(comm.allgather(mine), key=lambda m: m[0])
-
     def start_step(self) -> None:
         """Put the last update in force (called before the needle moves)."""
         if self._next is not None:

@@ -174,6 +174,10 @@ class CoreErosion:
         """This rank's cells (local and ghost) that are not eroded."""
         return np.flatnonzero(self.cell_alive()).astype(np.int32)
 
+    def cells_next_to_hole(self) -> np.ndarray:
+        """This rank's living cells (local and ghost) with an eroded facet-neighbour (``near``)."""
+        return np.flatnonzero(self.near.x.array[self._dof] > 0.5).astype(np.int32)
+
     def cell_alive(self) -> np.ndarray:
         """Whether each of this rank's cells (local, then ghost) is living."""
         return self.alive.x.array[self._dof] > 0.5

@@ -54,8 +54,7 @@ class NodeProbe:
         assert self.erosion is not None
         touch = np.zeros(self.X.shape[0], dtype=bool)
         touch[self.top] = held[self.top]
-        near = np.flatnonzero(self.erosion.near.x.array[self.erosion._dof] > 0.5)
-        touch[self.V.dofmap.list[near].ravel()] = True
+        touch[self.V.dofmap.list[self.erosion.cells_next_to_hole()].ravel()] = True
         return touch
 
     def all_gaps(self, w) -> tuple[np.ndarray, np.ndarray | None]:

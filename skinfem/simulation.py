@@ -407,7 +407,13 @@ def check_multiplier(problem: Problem, w, t_last: float, dt: float) -> None:
     if m is None:
         return
     bound = RUNAWAY * max(layer.bulk_modulus for layer in problem.layers)
-    lam, X, gap = m.largest(problem.nodes.X, w)
+    nodes, n = problem.nodes, problem.nodes.nown
+    mine: tuple = (-np.inf, [], np.nan)
+    if n:
+        i = int(np.argmax(m.field.x.array[:n]))  # this rank's largest lambda, and that node's gap only
+        gap = float(nodes.gaps(nodes.X[i:i + 1], np.array([i]), w)[0])
+        mine = (float(m.field.x.array[i]), nodes.X[i].tolist(), gap)
+    lam, X, gap = max(problem.model.mesh.comm.allgather(mine), key=lambda f: f[0])
     if lam > bound:
         at = ", ".join(f"{round(1e3 * c, 1) + 0.0:.1f}" for c in X)
         msg = (f"the contact multiplier ran away: {lam:.3g} MPa at the node ({at}) um of the reference, "
