@@ -266,8 +266,8 @@ class Distortion(Quantity):
             mine = (float(J[k]), X[:gdim].tolist(), x.tolist(), int(self.p.layer_of_cell[c[0]]))
         else:
             mine = (np.inf, [], [], -1)
-        best = min(comm.allgather(mine), key=lambda m: m[0])
-        if count:
+        if count:  # every rank knows the count: the gather only when some cell is folded
+            best = min(comm.allgather(mine), key=lambda m: m[0])
             self.worst = dict(det_F=best[0], X_mm=best[1], x_mm=best[2], layer=self.p.layers[best[3]].name)
         return {"folded_cells": count}
 
