@@ -9,7 +9,7 @@ demo:
 
 # lint first (seconds), then the suite
 test: lint
-	$(RUN) python3 -m pytest -q -n 2 --dist loadfile --durations=8 tests
+	$(RUN) python3 -m pytest -q -n 2 --dist loadgroup --durations=8 tests
 
 lint:
 	$(RUN) python3 -m flake8 skinfem tests benchmarks demos meshes docs

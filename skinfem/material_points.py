@@ -12,7 +12,9 @@ At F = F_q its value, gradient and Hessian are the exact ones, so energies, resi
 it are those of the symbolic path (to roundoff), provided F_q is the current F. That is kept true by
 :func:`refresh`, which every assembly in skinfem calls first (:mod:`skinfem.assembly`): a state that the form reads
 and whose inputs (the Functions and Constants of its deformation-gradient expression) changed since its last
-evaluation is evaluated again. The volumetric energy stays symbolic (it is cheap).
+evaluation is evaluated again: W and P for any form, the tangent only for a Jacobian (a residual or energy reads A
+only through A : (F - F_q) = 0; the tangent is then taken from the stress's spectral decomposition). The volumetric
+energy stays symbolic (it is cheap).
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ def refresh(form) -> None:
     for key in ids:
         state = _OUTPUTS.get(key)
         if state is not None:
-            state.refresh()
+            state.refresh(tangent=form.rank == 2)
 
 
 class _State:
@@ -58,6 +60,8 @@ class _State:
         self._functions = [f for f in inputs if isinstance(f, dolfinx.fem.Function)]
         self._constants = list(ufl.algorithms.analysis.extract_type(F, ufl.Constant))
         self._seen: list[np.ndarray] | None = None
+        self._D = self._V = np.empty(0)  # the decomposition of the last stress evaluation (ogden.isochoric_stress)
+        self._tangent_current, self._tangent_finite = False, True  # A is of the current inputs; A has no NaN
         dF = F - self.F_q
         i, j, k, m = ufl.indices(4)
         self.density = (self.W_q + ufl.inner(self.P_q, dF)
@@ -68,19 +72,32 @@ class _State:
     def _inputs(self) -> list[np.ndarray]:
         return [f.x.array for f in self._functions] + [np.asarray(c.value) for c in self._constants]
 
-    def refresh(self) -> None:
+    def refresh(self, tangent: bool) -> None:
+        """W and P at the current inputs; A too if ``tangent`` (a Jacobian's assembly). A residual or an energy
+        reads A only through A : (F - F_q) = 0, so A may lag behind them until a Jacobian needs it, computed then
+        from the decomposition the stress left (explicit dynamic relaxation assembles only residuals)."""
         now = self._inputs()
-        if self._seen is not None and all(np.array_equal(a, b) for a, b in zip(now, self._seen)):
-            return
-        _EVENT.begin()
-        self.F_q.interpolate(self._expr)
-        F = self.F_q.x.array.reshape(-1, 3, 3)
-        W, P, A = ogden.isochoric_response(F, self.points.mu, self.points.alpha)
-        self.W_q.x.array[:] = W
-        self.P_q.x.array[:] = P.reshape(-1)
-        self.A_q.x.array[:] = A.reshape(-1)
-        self._seen = [a.copy() for a in now]
-        _EVENT.end()
+        if self._seen is None or not all(np.array_equal(a, b) for a, b in zip(now, self._seen)):
+            _EVENT.begin()
+            self.F_q.interpolate(self._expr)
+            F = self.F_q.x.array.reshape(-1, 3, 3)
+            W, P, self._D, self._V = ogden.isochoric_stress(F, self.points.mu, self.points.alpha)
+            self.W_q.x.array[:] = W
+            self.P_q.x.array[:] = P.reshape(-1)
+            if not self._tangent_finite:  # a lagging A must not be NaN: NaN * 0 would poison the residual
+                self.A_q.x.array[:] = 0.0
+                self._tangent_finite = True
+            self._tangent_current = False
+            self._seen = [a.copy() for a in now]
+            _EVENT.end()
+        if tangent and not self._tangent_current:
+            _EVENT.begin()
+            A = ogden.isochoric_tangent(self.F_q.x.array.reshape(-1, 3, 3), self.points.mu, self.points.alpha,
+                                        self._D, self._V)
+            self.A_q.x.array[:] = A.reshape(-1)
+            self._tangent_finite = bool(np.isfinite(A).all())
+            self._tangent_current = True
+            _EVENT.end()
 
 
 class MaterialPoints:

@@ -177,13 +177,25 @@ def _symmetric_eigen(M, lam, V) -> None:
 
 
 @numba.njit(cache=True, error_model="numpy")  # IEEE results (inf, nan), never a Python exception
-def _response(F, mu, alpha, W, P, A) -> None:
+def _logarithmic_strains(delta, c, L, ell) -> float:
+    """c_a = 1 + delta_a, L_a = ln c_a, ell_a = L_a - mean L; returns mean L."""
+    for a in range(3):
+        c[a] = 1.0 + delta[a]
+        L[a] = math.log1p(delta[a])
+    Lm = (L[0] + L[1] + L[2]) / 3.0
+    for a in range(3):
+        ell[a] = L[a] - Lm
+    return Lm
+
+
+@numba.njit(cache=True, error_model="numpy")  # IEEE results (inf, nan), never a Python exception
+def _stress(F, mu, alpha, W, P, D, V) -> None:
+    """W, P at every point, and the spectral decomposition C - I = sum_a D_a V_a V_a that the tangent reuses
+    (D = NaN where det F <= 0)."""
     n, m = F.shape[0], mu.shape[1]
     M, N = np.empty((3, 3)), np.empty((3, 3))
     delta, c, L, ell, E = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
-    dW, d2W, theta = np.empty(3), np.empty((3, 3)), np.empty(3)
-    S, f = np.empty((3, 3)), np.empty((3, 3))
-    Q, T, H = np.empty((3, 9)), np.empty((3, 9)), np.empty((3, 9))  # F N_a N_a, sum W_ab Q_a, the pairs' tensors
+    dW, S = np.empty(3), np.empty((3, 3))
     for q in range(n):
         Fq = F[q]
         J = (Fq[0, 0] * (Fq[1, 1] * Fq[2, 2] - Fq[1, 2] * Fq[2, 1])
@@ -192,7 +204,8 @@ def _response(F, mu, alpha, W, P, A) -> None:
         if not (J > 0.0) or not math.isfinite(J):
             W[q] = np.nan
             P[q, :, :] = np.nan
-            A[q, :, :] = np.nan
+            D[q, :] = np.nan
+            V[q, :, :] = np.nan
             continue
         for i in range(3):  # C - I = H + H^T + H^T H, H = F - I
             for j in range(3):
@@ -201,13 +214,51 @@ def _response(F, mu, alpha, W, P, A) -> None:
                     hh += (Fq[k, i] - (1.0 if k == i else 0.0)) * (Fq[k, j] - (1.0 if k == j else 0.0))
                 M[i, j] = Fq[i, j] + Fq[j, i] - (2.0 if i == j else 0.0) + hh
         _symmetric_eigen(M, delta, N)
-        for a in range(3):
-            c[a] = 1.0 + delta[a]
-            L[a] = math.log1p(delta[a])
-        Lm = (L[0] + L[1] + L[2]) / 3.0
-        for a in range(3):
-            ell[a] = L[a] - Lm
+        _logarithmic_strains(delta, c, L, ell)
         w = 0.0
+        dW[:] = 0.0
+        for t in range(m):
+            if mu[q, t] == 0.0:
+                continue
+            e = 0.5 * alpha[q, t]
+            k = 2.0 * mu[q, t] / alpha[q, t] ** 2
+            for a in range(3):
+                E[a] = math.expm1(e * ell[a])
+                w += k * _expm1_minus_x(e * ell[a])
+            Em = (E[0] + E[1] + E[2]) / 3.0
+            for a in range(3):
+                dW[a] += k * e * (E[a] - Em) / c[a]
+        W[q] = w
+        for i in range(3):
+            for j in range(3):
+                s = 0.0
+                for a in range(3):
+                    s += 2.0 * dW[a] * N[i, a] * N[j, a]
+                S[i, j] = s
+        for i in range(3):
+            for j in range(3):
+                s = 0.0
+                for k2 in range(3):
+                    s += Fq[i, k2] * S[k2, j]
+                P[q, i, j] = s
+        D[q, :] = delta
+        V[q, :, :] = N
+
+
+@numba.njit(cache=True, error_model="numpy")  # IEEE results (inf, nan), never a Python exception
+def _tangent(F, mu, alpha, D, V, A) -> None:
+    """A = dP/dF at every point from the decomposition :func:`_stress` left in D, V (NaN where D is)."""
+    n, m = F.shape[0], mu.shape[1]
+    c, L, ell, E = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    dW, d2W, theta = np.empty(3), np.empty((3, 3)), np.empty(3)
+    S, f = np.empty((3, 3)), np.empty((3, 3))
+    Q, T, H = np.empty((3, 9)), np.empty((3, 9)), np.empty((3, 9))  # F N_a N_a, sum W_ab Q_a, the pairs' tensors
+    for q in range(n):
+        if not math.isfinite(D[q, 0]):
+            A[q, :, :] = np.nan
+            continue
+        Fq, N = F[q], V[q]
+        Lm = _logarithmic_strains(D[q], c, L, ell)
         dW[:] = 0.0
         d2W[:, :] = 0.0
         theta[:] = 0.0
@@ -218,7 +269,6 @@ def _response(F, mu, alpha, W, P, A) -> None:
             k = 2.0 * mu[q, t] / alpha[q, t] ** 2
             for a in range(3):
                 E[a] = math.expm1(e * ell[a])
-                w += k * _expm1_minus_x(e * ell[a])
             Em = (E[0] + E[1] + E[2]) / 3.0
             for a in range(3):
                 dW[a] += k * e * (E[a] - Em) / c[a]
@@ -231,7 +281,6 @@ def _response(F, mu, alpha, W, P, A) -> None:
                 a, b = _PAIRS[p]
                 dd = scale * _divided_power(c[a], c[b], L[a] - L[b], e - 1.0) + (1.0 + Em) / (c[a] * c[b])
                 theta[p] += 2.0 * k * e * dd
-        W[q] = w
         for i in range(3):
             for j in range(3):
                 s = 0.0
@@ -240,12 +289,9 @@ def _response(F, mu, alpha, W, P, A) -> None:
                 S[i, j] = s
         for i in range(3):
             for j in range(3):
-                s = 0.0
                 fa = 0.0
                 for k2 in range(3):
-                    s += Fq[i, k2] * S[k2, j]
                     fa += Fq[i, k2] * N[k2, j]
-                P[q, i, j] = s
                 f[i, j] = fa  # f[:, a] = F N_a
         for a in range(3):  # Q_a = F N_a N_a and T_b = sum_a W_ab Q_a, flattened (iJ)
             for i in range(3):
@@ -270,6 +316,27 @@ def _response(F, mu, alpha, W, P, A) -> None:
                 A[q, r, r2] = s
 
 
+def isochoric_stress(F, mu, alpha):
+    """Isochoric Ogden energy W (MPa) and first Piola-Kirchhoff stress P = dW/dF (MPa) at n points (F (n, 3, 3);
+    mu, alpha (n, m), the m terms of each point's law, a term with mu = 0 absent), with the decomposition
+    C - I = sum_a D_a V_a V_a (D (n, 3), eigenvectors the columns of V (n, 3, 3)) that :func:`isochoric_tangent`
+    takes; NaN where det F <= 0. See :func:`isochoric_response` for the form."""
+    F = np.ascontiguousarray(F, dtype=float).reshape(-1, 3, 3)
+    n = F.shape[0]
+    W, P, D, V = np.empty(n), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3, 3))
+    _stress(F, np.ascontiguousarray(mu, dtype=float), np.ascontiguousarray(alpha, dtype=float), W, P, D, V)
+    return W, P, D, V
+
+
+def isochoric_tangent(F, mu, alpha, D, V):
+    """The tangent A = d2W/dF dF (MPa, (n, 9, 9), A[(i, J), (k, L)] = dP_iJ/dF_kL) at the points and decomposition
+    that :func:`isochoric_stress` returned; NaN where D is."""
+    F = np.ascontiguousarray(F, dtype=float).reshape(-1, 3, 3)
+    A = np.empty((F.shape[0], 9, 9))
+    _tangent(F, np.ascontiguousarray(mu, dtype=float), np.ascontiguousarray(alpha, dtype=float), D, V, A)
+    return A
+
+
 def isochoric_response(F, mu, alpha):
     """Isochoric Ogden energy W (MPa), first Piola-Kirchhoff stress P = dW/dF (MPa) and tangent A = d2W/dF dF (MPa)
     at n points: F (n, 3, 3); mu, alpha (n, m), the m terms of each point's law (a term with mu = 0 is absent).
@@ -280,8 +347,5 @@ def isochoric_response(F, mu, alpha):
     S = 2 sum_a W_a N_a N_a; dS/dC from W_ab and the divided differences 2 (W_a - W_b)/(c_a - c_b), taken in closed
     form so that coincident eigenvalues need no special branch. Returns (W (n,), P (n, 3, 3), A (n, 9, 9)) with
     A[(i, J), (k, L)] = dP_iJ/dF_kL; NaN where det F <= 0 (outside the energy's domain)."""
-    F = np.ascontiguousarray(F, dtype=float).reshape(-1, 3, 3)
-    n = F.shape[0]
-    W, P, A = np.empty(n), np.empty((n, 3, 3)), np.empty((n, 9, 9))
-    _response(F, np.ascontiguousarray(mu, dtype=float), np.ascontiguousarray(alpha, dtype=float), W, P, A)
-    return W, P, A
+    W, P, D, V = isochoric_stress(F, mu, alpha)
+    return W, P, isochoric_tangent(F, mu, alpha, D, V)

@@ -45,6 +45,26 @@ def run_once(path: Path, overrides: list[str]) -> tuple[Scene, RunResult]:
     return _run_once(path, tuple(overrides))
 
 
+PLANE_STRAIN_PUNCTURE = Path(__file__).resolve().parent.parent / "demos" / "puncture_plane_strain.toml"
+
+
+def plane_strain_puncture(h: float, *overrides: str) -> tuple[Scene, RunResult]:
+    """The plane-strain puncture demo (generalized-alpha dynamics unless ``overrides`` say otherwise) to 200 um of
+    travel with the mesh size ``h`` (mm) on the path, without output files: the run that the puncture and the hybrid
+    analysis tests share (their modules are one xdist group, so one worker pays for it once)."""
+    return run_once(PLANE_STRAIN_PUNCTURE, ["output.xdmf=false", "output.render=false", "output.plots=false",
+                                            "motion.final_depth_mm=0.2", f"mesh.size_path_mm={h}", *overrides])
+
+
+@pytest.hookimpl(tryfirst=True)  # before xdist's own, which reads the groups
+def pytest_collection_modifyitems(items):
+    """One xdist group per test module (``--dist loadgroup`` then keeps a module's cached runs on one worker, as
+    ``loadfile`` would), unless the module names a group it shares with others (``pytestmark``)."""
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(item.module.__name__))
+
+
 def plane_strain_modulus(layer) -> float:
     """E* = E / (1 - nu^2) (MPa)."""
     return layer.youngs_modulus / (1.0 - layer.poisson_ratio**2)

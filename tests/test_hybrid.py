@@ -18,19 +18,18 @@ hybrid's; with degree 4 they agreed to 0.1 % at the end)."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
-from conftest import run_once
+from conftest import plane_strain_puncture
 
-SCENE = Path(__file__).resolve().parent.parent / "demos" / "puncture_plane_strain.toml"
-COMMON = ["output.xdmf=false", "output.render=false", "output.plots=false", "motion.final_depth_mm=0.2",
-          "mesh.size_path_mm=0.008"]
+H = 0.008  # mesh size on the path (mm): the dynamic run is test_puncture.py's at this mesh
+pytestmark = pytest.mark.xdist_group("plane-strain-puncture")
 
 
 def _run(analysis: str, snap: str = "inertia"):
-    return run_once(SCENE, COMMON + [f'solver.analysis="{analysis}"', f'solver.snap="{snap}"'])[1]
+    if analysis == "dynamic":  # the demo's own analysis
+        return plane_strain_puncture(H)[1]
+    return plane_strain_puncture(H, f'solver.analysis="{analysis}"', f'solver.snap="{snap}"')[1]
 
 
 @pytest.mark.parametrize("snap", ["inertia", "relaxation", "dynamic-relaxation"])

@@ -4,28 +4,29 @@ the crack line, generalized-alpha dynamics at 0.36 mm/s), on coarse meshes so th
 Physics checked: the epidermis splits (the crack runs through the layer) with a force drop, the dermis does not
 crack with the paper's law (its strength is 32 x the dermis shear modulus), the energy balance closes up to the
 insertion force (work = strain + contact + cohesive energy), the cohesive dissipation is at least Gc x the
-traction-free crack area, and the insertion force and puncture travel are mesh-objective (< 5 % between two meshes)."""
+traction-free crack area, and the insertion force and puncture travel are mesh-objective (< 5 % between two meshes).
+The runs go to 200 um of travel, past the puncture (125 um) and the tip's entry into the dermis (148 um); the one at
+h = 8 um is also the dynamic reference of the hybrid analysis tests (test_hybrid.py)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import pytest
-from conftest import run_once
+from conftest import plane_strain_puncture
 
 from skinfem import physics
 from skinfem.scene import load_scene
 from skinfem.simulation import run
 
 SCENE = Path(__file__).resolve().parent.parent / "demos" / "puncture_plane_strain.toml"
-QUIET = ["output.xdmf=false", "output.render=false", "output.plots=false", "motion.final_depth_mm=0.165"]
-
-
+QUIET = ["output.xdmf=false", "output.render=false", "output.plots=false"]
 MESHES = (0.008, 0.0057)  # mesh size at the needle path (mm)
+pytestmark = pytest.mark.xdist_group("plane-strain-puncture")  # with test_hybrid.py: the h = 8 um run is shared
 
 
 def _run(h: float):
-    return run_once(SCENE, QUIET + [f"mesh.size_path_mm={h}"])
+    return plane_strain_puncture(h)
 
 
 @pytest.fixture(params=MESHES, ids=[f"h{h * 1e3:g}um" for h in MESHES])
@@ -78,7 +79,7 @@ def test_3d_crack_starts_at_the_epidermis_bottom_and_spreads_to_its_strip_edge()
     radius and the edge event is reported."""
     rc, te = 0.05, 0.075
     scene = load_scene(SCENE.parent / "puncture_quarter.toml", [
-        *QUIET[:-1], "motion.final_depth_mm=0.03", "mesh.size_path_mm=0.01", "mesh.size_far_mm=0.1",
+        *QUIET, "motion.final_depth_mm=0.03", "mesh.size_path_mm=0.01", "mesh.size_far_mm=0.1",
         "mesh.fine_radius_mm=0.03", 'solver.analysis="quasi-static"', f"cohesive.radius_mm={rc}"])
     result = run(scene, None, log=lambda m: None)
     rows = result.rows
