@@ -405,11 +405,16 @@ class Kinematics(Quantity):
 
 class Effort(Quantity):
     """The step's Newton and Krylov iterations and cut-backs, its size (s) and the wall time since the run began
-    (s). Accumulates the run's totals (its state)."""
+    (s; a resumed run's continues from its checkpoint's). Accumulates the run's totals (its state)."""
 
     def __init__(self, t_start: float):
         self.t_start = t_start
         self.totals = dict(newton=0, krylov=0, cutbacks=0)
+
+    def wall(self) -> float:
+        """The run's wall time so far (s), the earlier processes' up to the checkpoint a resumed run started from
+        included."""
+        return time.perf_counter() - self.t_start
 
     def columns(self) -> list[str]:
         return ["newton_iterations", "krylov_iterations", "cutbacks", "dt_s", "wall_s"]
@@ -420,10 +425,12 @@ class Effort(Quantity):
         self.totals["krylov"] += info.krylov
         self.totals["cutbacks"] += info.cutbacks
         return dict(newton_iterations=info.newton, krylov_iterations=info.krylov, cutbacks=info.cutbacks,
-                    dt_s=info.dt, wall_s=time.perf_counter() - self.t_start)
+                    dt_s=info.dt, wall_s=self.wall())
 
     def state(self) -> dict:
-        return dict(self.totals)
+        return dict(self.totals, wall=self.wall())
 
     def load_state(self, state: dict) -> None:
+        state = dict(state)
+        self.t_start -= float(state.pop("wall", 0.0))
         self.totals.update(state)

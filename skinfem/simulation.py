@@ -310,7 +310,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
         raise RunError(f"run stopped at t = {t_last:.6g} s: {err}; the history and fields written "
                        f"before are readable", RunResult(history.rows, dofs, len(history.rows), totals["newton"],
                                                           totals["krylov"], totals["cutbacks"],
-                                                          time.perf_counter() - t_start, out)) from None
+                                                          effort.wall(), out)) from None
     finally:
         progress.close()
         history.close()
@@ -333,7 +333,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     if out is not None and scene.output.animation and comm.size == 1 and (out / "frames").is_dir():
         _animate(out / "frames", out / "insertion.gif", say)
     result = RunResult(rows, dofs, len(rows), totals["newton"], totals["krylov"], totals["cutbacks"],
-                       time.perf_counter() - t_start, out, found, regime, stepper.stop_reason)
+                       effort.wall(), out, found, regime, stepper.stop_reason)
     if rows:
         viscous = " (with a Prony series the residual also holds the viscous work: elastic energy is the " \
                   "instantaneous Ogden energy)" if problem.visco else ""

@@ -108,6 +108,8 @@ def test_killed_run_resumes_to_the_uninterrupted_history(case, ranks, tmp_path):
     assert "resuming" in p.stdout
     resumed = _rows(killed)
     assert len(resumed) == len(reference)
+    wall = [float(r["wall_s"]) for r in resumed]  # the run's wall time goes on from the checkpoint's, not from 0
+    assert wall == sorted(wall) and wall[-1] > 0.0
     assert _fields_readable(killed) == len(reference)
     scale = max(abs(float(r["external_work_mJ"])) for r in reference)
     for a, b in zip(reference, resumed):
