@@ -56,13 +56,26 @@ def plane_strain_puncture(h: float, *overrides: str) -> tuple[Scene, RunResult]:
                                             "motion.final_depth_mm=0.2", f"mesh.size_path_mm={h}", *overrides])
 
 
+# The groups that take longest (CPU seconds on vm, 2026-12-20: 300, 226, 150, 160, 113, 81, 62), handed to the
+# workers first so that no long group starts last and leaves one worker alone at the end (longest first).
+LONGEST_FIRST = ("plane-strain-puncture", "test_erosion", "test_parallel", "test_puncture_quarter", "test_resume",
+                 "test_cutting", "test_cohesive")
+
+
+def _group(item) -> str:
+    return item.get_closest_marker("xdist_group").args[0]  # every item has one (below)
+
+
 @pytest.hookimpl(tryfirst=True)  # before xdist's own, which reads the groups
 def pytest_collection_modifyitems(items):
     """One xdist group per test module (``--dist loadgroup`` then keeps a module's cached runs on one worker, as
-    ``loadfile`` would), unless the module names a group it shares with others (``pytestmark``)."""
+    ``loadfile`` would), unless the module names a group it shares with others (``pytestmark``); the longest
+    groups first."""
     for item in items:
         if item.get_closest_marker("xdist_group") is None:
             item.add_marker(pytest.mark.xdist_group(item.module.__name__))
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(_group(item), len(rank)))  # stable: each group's own order kept
 
 
 def plane_strain_modulus(layer) -> float:
