@@ -40,3 +40,67 @@ def test_every_assembly_goes_through_the_assembly_module():
     direct = re.compile(r"dolfinx\.fem\.(petsc\.)?assemble_(scalar|vector|matrix)")
     offenders = [p.name for p in pkg.glob("*.py") if p.name != "assembly.py" and direct.search(p.read_text())]
     assert offenders == []
+
+
+def test_the_tangent_lags_only_until_a_jacobian_needs_it():
+    """A residual evaluates the stress alone (the tangent enters it as A : (F - F_q) = 0); a Jacobian assembled after
+    residuals of other displacements gets the tangent of its own displacement, and a residual after a Jacobian of an
+    inverted state (NaN tangent) is finite: each equals the one of a fresh state at that displacement."""
+    from types import SimpleNamespace
+
+    import dolfinx
+    import numpy as np
+    import ufl
+    from mpi4py import MPI
+
+    from skinfem import assembly
+    from skinfem.material_points import MaterialPoints
+
+    msh = dolfinx.mesh.create_unit_cube(MPI.COMM_SELF, 2, 2, 2)
+    V = dolfinx.fem.functionspace(msh, ("Lagrange", 1, (3,)))
+    layer = SimpleNamespace(law="ogden", mu_MPa=[0.1, 0.02], alpha=[5.0, -3.0])
+    cells = msh.topology.index_map(3).size_local
+
+    def forms():
+        u = dolfinx.fem.Function(V)
+        points = MaterialPoints(msh, np.zeros(cells, dtype=np.int32), [layer], 2)
+        energy = points.density(ufl.Identity(3) + ufl.grad(u)) * ufl.dx(metadata={"quadrature_degree": 2})
+        R = ufl.derivative(energy, u, ufl.TestFunction(V))
+        J = ufl.derivative(R, u, ufl.TrialFunction(V))
+        return u, dolfinx.fem.form(R), dolfinx.fem.form(J)
+
+    def residual(R):
+        b = dolfinx.fem.petsc.create_vector(R)
+        return assembly.assemble_vector(b, R).array.copy()
+
+    def jacobian(J):
+        A = dolfinx.fem.petsc.create_matrix(J)
+        return assembly.assemble_matrix(A, J).getValuesCSR()[2].copy()
+
+    x = V.tabulate_dof_coordinates()
+    shapes = {"one": lambda: np.c_[0.1 * x[:, 1], -0.05 * x[:, 0] ** 2, 0.2 * x[:, 2] * x[:, 0]],
+              "two": lambda: np.c_[-0.15 * x[:, 2] ** 2, 0.1 * x[:, 0] * x[:, 1], 0.05 * x[:, 1]],
+              "inverted": lambda: np.c_[0 * x[:, 0], 0 * x[:, 1], -3.0 * x[:, 2]]}
+    u, R, J = forms()
+
+    def at(name):
+        u.x.array[:] = shapes[name]().reshape(-1)
+
+    def fresh(name):
+        v, Rf, Jf = forms()
+        v.x.array[:] = shapes[name]().reshape(-1)
+        return residual(Rf), jacobian(Jf)
+
+    at("one")
+    jacobian(J)
+    at("two")
+    r2 = residual(R)  # the tangent is the last displacement's
+    ref_r, ref_j = fresh("two")
+    assert np.allclose(r2, ref_r, rtol=1e-12, atol=1e-14 * abs(ref_r).max())
+    assert np.allclose(jacobian(J), ref_j, rtol=1e-12, atol=1e-14 * abs(ref_j).max())
+    at("inverted")
+    assert not np.isfinite(jacobian(J)).all()  # det F < 0: outside the energy's domain
+    at("one")
+    ref_r, _ = fresh("one")
+    r1 = residual(R)
+    assert np.isfinite(r1).all() and np.allclose(r1, ref_r, rtol=1e-12, atol=1e-14 * abs(ref_r).max())
