@@ -56,7 +56,7 @@ def plane_strain_puncture(h: float, *overrides: str) -> tuple[Scene, RunResult]:
                                             "motion.final_depth_mm=0.2", f"mesh.size_path_mm={h}", *overrides])
 
 
-# The groups that take longest (CPU seconds on vm, 2026-12-20: 300, 226, 150, 160, 113, 81, 62), handed to the
+# The groups that take longest (CPU seconds on vm, 2026-12-20: 300, 226, 160, 150, 113, 81, 62), handed to the
 # workers first so that no long group starts last and leaves one worker alone at the end (longest first).
 LONGEST_FIRST = ("plane-strain-puncture", "test_erosion", "test_parallel", "test_puncture_quarter", "test_resume",
                  "test_cutting", "test_cohesive")
