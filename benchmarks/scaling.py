@@ -1,6 +1,7 @@
 """How the solve scales (not a test): linear solvers against DOF count, and ranks, on the 3D quarter indentation.
 
     env/run python3 benchmarks/scaling.py solvers --refine 0.5 1.0 1.4 2.0   # one Newton system per mesh
+    env/run python3 benchmarks/scaling.py solvers --refine 2.5 --solver "MUMPS Cholesky, out of core"
     env/run python3 benchmarks/scaling.py ranks --refine 1.0                  # a run, serial and mpirun -n 2
 
 ``solvers``: the paper's scene on the quarter model, undeformed, the needle where it is half-way through the run
@@ -46,7 +47,11 @@ SOLVERS = {
     "MUMPS Cholesky": dict(ksp_type="preonly", pc_type="cholesky", pc_factor_mat_solver_type="mumps",
                            mat_mumps_icntl_14=200),
     "GMRES + GAMG": linear.iterative_options(),
+    # the factors on disk (MUMPS_OOC_TMPDIR, /tmp by default): memory for the fronts being factorised only
+    "MUMPS Cholesky, out of core": dict(ksp_type="preonly", pc_type="cholesky", pc_factor_mat_solver_type="mumps",
+                                        mat_mumps_icntl_14=200, mat_mumps_icntl_22=1),
 }
+DEFAULT_SOLVERS = ["MUMPS Cholesky", "GMRES + GAMG"]
 
 
 def _peak_rss_GB() -> float:
@@ -73,17 +78,18 @@ def newton_system(refine: float):
     return problem, A, b, dict(mesh_s=mesh_s, assemble_s=assemble_s)
 
 
-def solvers(refines: list[float]) -> None:
+def solvers(refines: list[float], names: list[str]) -> None:
     comm = MPI.COMM_WORLD
     lines = [f"Linear solvers on the quarter indentation's Newton system ({date.today()}, {platform.node()}, "
              f"{comm.size} rank(s))", "",
              "| DOFs | solver | set-up (s) | solve (s) | total (s) | Krylov | difference from direct | "
-             "MUMPS memory (GB) | peak RSS (GB) |", "|" + "---|" * 9]
+             "relative residual | MUMPS memory (GB) | peak RSS (GB) |", "|" + "---|" * 10]
     for refine in refines:
         problem, A, b, info = newton_system(refine)
         dofs = A.getSize()[0]
         direct = None
-        for name, options in SOLVERS.items():
+        for name in names:
+            options = SOLVERS[name]
             ksp = PETSc.KSP().create(comm)
             prefix = f"scaling{refine}_{name.split()[0]}_".replace(".", "p")
             ksp.setOptionsPrefix(prefix)
@@ -103,18 +109,25 @@ def solvers(refines: list[float]) -> None:
             solve = time.perf_counter() - t
             memory = float("nan")
             if options["pc_type"] == "cholesky":
-                direct = x.copy()
-                try:
-                    memory = ksp.getPC().getFactorMatrix().getMumpsInfog(17) / 1e3  # MB, all ranks
+                try:  # MUMPS' estimate of its memory, all ranks (MB): in core INFOG(17), out of core INFOG(27)
+                    memory = ksp.getPC().getFactorMatrix().getMumpsInfog(27 if "mat_mumps_icntl_22" in options
+                                                                         else 17) / 1e3
                 except (AttributeError, PETSc.Error):
                     pass
+            if options["pc_type"] == "cholesky" and direct is None:
+                direct = x.copy()  # the first factorisation is the reference of the others
             diff = (x - direct).norm() / direct.norm() if direct is not None else float("nan")
+            r = b.duplicate()
+            A.mult(x, r)
+            r.axpy(-1.0, b)
+            residual = r.norm() / b.norm()  # ||A x - b|| / ||b||: the solve checked on its own
+            r.destroy()
             if ksp.getConvergedReason() < 0:
                 diff = float("nan")  # not converged (the reason is printed)
                 print(f"{name} did not converge: reason {ksp.getConvergedReason()}", flush=True)
             rss = comm.allreduce(_peak_rss_GB(), op=MPI.SUM)
             lines.append(f"| {dofs} | {name} | {setup:.2f} | {solve:.2f} | {setup + solve:.2f} | "
-                         f"{ksp.getIterationNumber()} | {diff:.1e} | {memory:.2f} | {rss:.2f} |")
+                         f"{ksp.getIterationNumber()} | {diff:.1e} | {residual:.1e} | {memory:.2f} | {rss:.2f} |")
             if comm.rank == 0:
                 print(lines[-1], f"(mesh {info['mesh_s']:.1f} s, assembly {info['assemble_s']:.2f} s)", flush=True)
             ksp.destroy()
@@ -183,9 +196,10 @@ def main() -> None:
     ap.add_argument("what", choices=["solvers", "ranks", "_run"])
     ap.add_argument("--refine", type=float, nargs="+", default=[1.0])
     ap.add_argument("--set", action="append", default=[], help="scene override, as for skinfem run")
+    ap.add_argument("--solver", choices=list(SOLVERS), action="append", help=f"default: {DEFAULT_SOLVERS}")
     args = ap.parse_args()
     if args.what == "solvers":
-        solvers(args.refine)
+        solvers(args.refine, args.solver or DEFAULT_SOLVERS)
     elif args.what == "ranks":
         ranks(args.refine, args.set)
     else:
