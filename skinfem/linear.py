@@ -1,7 +1,9 @@
 """The linear solver inside Newton, chosen for the mesh once it is built.
 
 A direct factorisation (MUMPS: Cholesky for the symmetric Jacobian of an energy, LU with friction) while it fits in
-memory; GMRES preconditioned by algebraic multigrid (GAMG with the rigid-body near-nullspace) beyond that. On the
+memory; beyond that the same factorisation out of core (its factors on disk, in MUMPS_OOC_TMPDIR or /tmp, memory for
+the fronts being factorised only) while that fits and the disk holds the factors; GMRES preconditioned by algebraic
+multigrid (GAMG with the rigid-body near-nullspace) beyond both. On the
 Newton systems of skinfem's scenes (penalty contact on a curved needle, layers 180x apart in stiffness, kappa = 20
 mu) the multigrid path needs hundreds of Krylov iterations and does not overtake the factorisation in the range
 measured (``benchmarks/scaling.py solvers``, docs/benchmarks.md), so memory alone decides: the factorisation's is
@@ -11,6 +13,8 @@ written to ``analysis.txt``.
 
 from __future__ import annotations
 
+import os
+import shutil
 from dataclasses import dataclass, field, replace
 
 from .cost import FACTOR_BYTES_PER_DOF
@@ -21,6 +25,9 @@ MEMORY_SHARE = 0.5
 #: a factorisation costs tens of triangular solves (measured: docs/benchmarks.md).
 REUSE_FROM_DOFS_3D = 30_000
 ITERATIVE = "GMRES + GAMG"
+#: Memory of an out-of-core factorisation over the in-core one (MUMPS' own estimates: 5.87 GB out of core at 502 k DOFs
+#: in 3D against about 22 GB in core, docs/benchmarks.md), with a margin.
+OUT_OF_CORE_SHARE = 0.3
 
 
 def iterative_options() -> dict:
@@ -58,18 +65,25 @@ def free_memory_GB() -> float | None:
     return None
 
 
+def free_disk_GB() -> float:
+    """Free space where MUMPS writes out-of-core factors (MUMPS_OOC_TMPDIR, else /tmp), GB."""
+    return shutil.disk_usage(os.environ.get("MUMPS_OOC_TMPDIR", "/tmp")).free / 1e9
+
+
 def choose(requested: str, dofs: int, gdim: int, symmetric: bool, scene_options: dict,
-           free_GB: float | None = None, factorisation: str = "every-iteration") -> LinearSolver:
+           free_GB: float | None = None, factorisation: str = "every-iteration",
+           disk_GB: float | None = None) -> LinearSolver:
     """The linear solver for a mesh of ``dofs`` DOFs in ``gdim`` dimensions: ``requested`` is the scene's
     ``solver.linear_solver`` ('auto', 'direct' or 'iterative'), ``factorisation`` its ``solver.factorisation``;
-    PETSc options of the scene that name a KSP or PC type win over any choice."""
-    solver = _choose(requested, dofs, gdim, symmetric, scene_options, free_GB)
+    PETSc options of the scene that name a KSP or PC type win over any choice. ``free_GB``, ``disk_GB``: the free
+    memory and disk (read from the machine when not given)."""
+    solver = _choose(requested, dofs, gdim, symmetric, scene_options, free_GB, disk_GB)
     reuse = factorisation == "reused" or (factorisation == "auto" and gdim == 3 and dofs >= REUSE_FROM_DOFS_3D)
     return replace(solver, reuse=reuse)
 
 
 def _choose(requested: str, dofs: int, gdim: int, symmetric: bool, scene_options: dict,
-            free_GB: float | None) -> LinearSolver:
+            free_GB: float | None, disk_GB: float | None) -> LinearSolver:
     direct, direct_options = f"MUMPS {'Cholesky' if symmetric else 'LU'}", ({} if symmetric else {"pc_type": "lu"})
     if "ksp_type" in scene_options or "pc_type" in scene_options:
         return LinearSolver("the scene's PETSc options", "solver.petsc_options names the Krylov method or the "
@@ -81,8 +95,15 @@ def _choose(requested: str, dofs: int, gdim: int, symmetric: bool, scene_options
     memory = FACTOR_BYTES_PER_DOF[gdim] * dofs / 1e9
     free = free_memory_GB() if free_GB is None else free_GB
     if free is not None and memory > MEMORY_SHARE * free:
-        return LinearSolver(ITERATIVE, f"chosen automatically: a factorisation of {dofs} DOFs needs about "
-                            f"{memory:.3g} GB, more than {MEMORY_SHARE:.0%} of the {free:.3g} GB free",
+        too_big = (f"a factorisation of {dofs} DOFs needs about {memory:.3g} GB, more than {MEMORY_SHARE:.0%} of the "
+                   f"{free:.3g} GB free")
+        disk = free_disk_GB() if disk_GB is None else disk_GB
+        if OUT_OF_CORE_SHARE * memory <= MEMORY_SHARE * free and memory <= MEMORY_SHARE * disk:
+            return LinearSolver(f"{direct}, out of core", f"chosen automatically: {too_big}; out of core about "
+                                f"{OUT_OF_CORE_SHARE * memory:.3g} GB, its factors on disk ({disk:.3g} GB free)",
+                                {**direct_options, "mat_mumps_icntl_22": 1})
+        return LinearSolver(ITERATIVE, f"chosen automatically: {too_big}, and out of core "
+                            f"{OUT_OF_CORE_SHARE * memory:.3g} GB with {disk:.3g} GB of disk free",
                             iterative_options())
     return LinearSolver(direct, f"chosen automatically: {dofs} DOFs, a factorisation of about {memory:.3g} GB"
                         + (f" of the {free:.3g} GB free" if free is not None else ""), direct_options)

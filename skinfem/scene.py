@@ -584,8 +584,9 @@ class Solver(_Strict):
     atol: float = Field(default=1e-10, gt=0.0, le=1.0)
     """Absolute tolerance on the residual norm (N)."""
     linear_solver: Literal["auto", "direct", "iterative"] = "auto"
-    """'auto' (MUMPS while its factorisation fits in half the free memory, GMRES + GAMG beyond: skinfem.linear),
-    'direct' or 'iterative'; PETSc options naming a KSP or PC type win."""
+    """'auto' (MUMPS while its factorisation fits in half the free memory, MUMPS out of core, its factors on disk,
+    while that fits, GMRES + GAMG beyond: skinfem.linear), 'direct' or 'iterative'; PETSc options naming a KSP or PC
+    type win."""
     factorisation: Literal["auto", "reused", "every-iteration"] = "auto"
     """'reused': the last factorisation preconditions GMRES until a solve needs more than refactor_krylov
     iterations; 'every-iteration': a direct solve with a new factorisation at every Newton iteration; 'auto':

@@ -29,7 +29,6 @@ DEFAULT_OPTIONS = {
     "ksp_type": "preonly",
     "pc_type": "cholesky",  # the Jacobian is the Hessian of an energy: symmetric
     "pc_factor_mat_solver_type": "mumps",
-    "mat_mumps_icntl_14": 200,
 }
 #: With a reused factorisation: GMRES preconditioned (on the right, so that its tolerance is on the true residual)
 #: by the last factorisation; an unconverged linear solve does not end the Newton solve, it forces a new one.
@@ -154,6 +153,7 @@ class NonlinearSolver:
         self.snes.setJacobian(self._jacobian, self.A)
         self.snes.setFromOptions()
         self.snes.getKSP().setFromOptions()
+        _set_mumps_controls(self.snes.getKSP(), self.A, merged)
         if refactor_krylov is not None:
             snes_set_lag_preconditioner(self.snes, -2, persists=True)
         for k in merged:
@@ -285,6 +285,24 @@ class NonlinearSolver:
     def destroy(self) -> None:
         for obj in (self.snes, self.A, self.b, self.x):
             obj.destroy()
+
+
+def _set_mumps_controls(ksp: PETSc.KSP, A: PETSc.Mat, options: dict) -> None:
+    """MUMPS reads its ICNTL/CNTL options at the first factorisation, after a solver's options have left the database:
+    they are set on the factor matrix here instead (MUMPS keeps them until then)."""
+    controls = {k: v for k, v in options.items() if k.startswith(("mat_mumps_icntl_", "mat_mumps_cntl_"))}
+    pc = ksp.getPC()
+    if not controls or pc.getType() not in ("cholesky", "lu") or pc.getFactorSolverType() != "mumps":
+        return
+    ksp.setOperators(A, A)
+    pc.setFactorSetUpSolverType()
+    F = pc.getFactorMatrix()
+    for k, v in controls.items():
+        which = int(k.rsplit("_", 1)[1])
+        if "_icntl_" in k:
+            F.setMumpsIcntl(which, int(v))
+        else:
+            F.setMumpsCntl(which, float(v))
 
 
 def check_petsc_options(options: dict, symmetric: bool = True, reused: bool = False) -> list[str]:

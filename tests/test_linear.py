@@ -17,9 +17,17 @@ def test_choice_rules():
     assert linear.free_memory_GB() > 0.1  # this machine says what it has free
     # ... and nothing is factorised that would take more than half the free memory
     need = linear.FACTOR_BYTES_PER_DOF[3] * 1000 / 1e9
-    tight = linear.choose("auto", 1000, 3, True, {}, free_GB=1.9 * need)
-    assert tight.name == "GMRES + GAMG" and "GB" in tight.reason
     assert linear.choose("auto", 1000, 3, True, {}, free_GB=2.1 * need).name == "MUMPS Cholesky"
+    # beyond that out of core (its factors on disk) while that fits and the disk holds the factors ...
+    ooc = linear.choose("auto", 1000, 3, True, {}, free_GB=1.9 * need, disk_GB=2.1 * need)
+    assert ooc.name == "MUMPS Cholesky, out of core" and ooc.options == {"mat_mumps_icntl_22": 1}
+    assert linear.choose("auto", 1000, 3, False, {}, free_GB=1.9 * need, disk_GB=2.1 * need).options == {
+        "pc_type": "lu", "mat_mumps_icntl_22": 1}
+    # ... and the iterative solver beyond both
+    for free, disk in ((1.9 * need, 1.9 * need), (0.5 * need, 1e3)):
+        tight = linear.choose("auto", 1000, 3, True, {}, free_GB=free, disk_GB=disk)
+        assert tight.name == "GMRES + GAMG" and "GB" in tight.reason
+    assert linear.free_disk_GB() > 0.0
     # friction: the non-symmetric variants
     assert linear.choose("direct", 1000, 3, False, {}).options == {"pc_type": "lu"}
     # the factorisation is kept across Newton iterations in 3D from REUSE_FROM_DOFS_3D, or when asked
@@ -40,11 +48,15 @@ QUARTER = ['skin.model="quarter"', "motion.final_depth_mm=0.008", "mesh.size_pat
 
 
 def test_iterative_and_reused_equal_direct(tmp_path):
-    """GMRES + GAMG, and GMRES preconditioned by a kept factorisation, give the direct solve's forces."""
+    """GMRES + GAMG, GMRES preconditioned by a kept factorisation, and the factorisation out of core (factors on
+    disk) give the direct solve's forces."""
     runs = {how: run(load_scene(None, QUARTER + sets), tmp_path / how, log=lambda m: None)
             for how, sets in (("direct", ['solver.linear_solver="direct"', 'solver.factorisation="every-iteration"']),
                               ("iterative", ['solver.linear_solver="iterative"']),
-                              ("reused", ['solver.factorisation="reused"']))}
+                              ("reused", ['solver.factorisation="reused"']),
+                              ("out of core", ['solver.linear_solver="direct"',
+                                               'solver.factorisation="every-iteration"',
+                                               "solver.petsc_options={mat_mumps_icntl_22 = 1}"]))}
     assert "linear solver: MUMPS Cholesky: requested" in (tmp_path / "direct" / "analysis.txt").read_text()
     assert "linear solver: GMRES + GAMG: requested" in (tmp_path / "iterative" / "analysis.txt").read_text()
     assert "kept as GMRES's preconditioner" in (tmp_path / "reused" / "analysis.txt").read_text()
@@ -52,7 +64,7 @@ def test_iterative_and_reused_equal_direct(tmp_path):
     assert runs["iterative"].krylov > 3 * runs["iterative"].newton  # the Krylov method did the work
     assert direct.krylov == direct.newton  # one triangular solve per Newton iteration
     assert runs["reused"].krylov > runs["reused"].newton  # a kept factorisation: more than one
-    for how in ("iterative", "reused"):
+    for how in ("iterative", "reused", "out of core"):
         assert len(direct.rows) == len(runs[how].rows) > 2
         for a, b in zip(direct.rows, runs[how].rows):
             assert b["reaction_force_N"] == pytest.approx(a["reaction_force_N"], rel=1e-6, abs=1e-12)

@@ -47,6 +47,16 @@ def test_options_are_private_and_removed():
     assert stats.newton == 0 and stats.reason.startswith("CONVERGED")
 
 
+def test_mumps_controls_reach_the_factorisation():
+    """MUMPS reads its controls when it factorises, after the solver's options have left the database: a scene's
+    ICNTL(22) (out of core) and ICNTL(14) (workspace) are in force when it does."""
+    u, R, J, bcs = _block(lambda x: np.stack([0.05 * x[0], 0.0 * x[1]]))
+    s = NonlinearSolver(R, J, u, bcs, options={"mat_mumps_icntl_22": 1, "mat_mumps_icntl_14": 50})
+    s.solve()
+    F = s.snes.getKSP().getPC().getFactorMatrix()
+    assert F.getMumpsIcntl(14) == 50 and F.getMumpsIcntl(22) == 1
+
+
 def test_inverted_elements_are_a_domain_error():
     """Start from a state with det F < 0 everywhere: the residual is NaN and SNES stops with a domain error."""
     u, R, J, bcs = _block(lambda x: np.vstack([-2.0 * x[0], 0.0 * x[1]]))
