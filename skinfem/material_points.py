@@ -31,20 +31,19 @@ from petsc4py import PETSc
 from . import ogden
 
 _OUTPUTS: weakref.WeakValueDictionary = weakref.WeakValueDictionary()  # id of a state's W_q/P_q/A_q -> the state
-_NEEDED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # compiled form -> ids of the states it reads
+_NEEDED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # compiled form -> the states it reads
 _EVENT = PETSc.Log.Event("skinfem:MaterialPoints")  # in PETSc's log (-log_view, benchmarks/profile.py)
 
 
 def refresh(form) -> None:
     """Bring the material-point states that the compiled dolfinx ``form`` reads up to date (local work only: no
     communication)."""
-    ids = _NEEDED.get(form)
-    if ids is None:
-        ids = _NEEDED[form] = [id(c) for c in form._cpp_object.coefficients if id(c) in _OUTPUTS]
-    for key in ids:
-        state = _OUTPUTS.get(key)
-        if state is not None:
-            state.refresh(tangent=form.rank == 2)
+    states = _NEEDED.get(form)
+    if states is None:  # the form holds its states: they live (and are refreshed) as long as a form reads them
+        found = (_OUTPUTS.get(id(c)) for c in form._cpp_object.coefficients)
+        states = _NEEDED[form] = list(dict.fromkeys(s for s in found if s is not None))
+    for state in states:
+        state.refresh(tangent=form.rank == 2)
 
 
 class _State:

@@ -46,6 +46,7 @@ def test_the_tangent_lags_only_until_a_jacobian_needs_it():
     """A residual evaluates the stress alone (the tangent enters it as A : (F - F_q) = 0); a Jacobian assembled after
     residuals of other displacements gets the tangent of its own displacement, and a residual after a Jacobian of an
     inverted state (NaN tangent) is finite: each equals the one of a fresh state at that displacement."""
+    import gc
     from types import SimpleNamespace
 
     import dolfinx
@@ -67,7 +68,7 @@ def test_the_tangent_lags_only_until_a_jacobian_needs_it():
         energy = points.density(ufl.Identity(3) + ufl.grad(u)) * ufl.dx(metadata={"quadrature_degree": 2})
         R = ufl.derivative(energy, u, ufl.TestFunction(V))
         J = ufl.derivative(R, u, ufl.TrialFunction(V))
-        return u, dolfinx.fem.form(R), dolfinx.fem.form(J)
+        return u, dolfinx.fem.form(R), dolfinx.fem.form(J), points  # the points held, as a Problem holds them
 
     def residual(R):
         b = dolfinx.fem.petsc.create_vector(R)
@@ -81,13 +82,14 @@ def test_the_tangent_lags_only_until_a_jacobian_needs_it():
     shapes = {"one": lambda: np.c_[0.1 * x[:, 1], -0.05 * x[:, 0] ** 2, 0.2 * x[:, 2] * x[:, 0]],
               "two": lambda: np.c_[-0.15 * x[:, 2] ** 2, 0.1 * x[:, 0] * x[:, 1], 0.05 * x[:, 1]],
               "inverted": lambda: np.c_[0 * x[:, 0], 0 * x[:, 1], -3.0 * x[:, 2]]}
-    u, R, J = forms()
+    u, R, J, points = forms()
+    gc.collect()
 
     def at(name):
         u.x.array[:] = shapes[name]().reshape(-1)
 
     def fresh(name):
-        v, Rf, Jf = forms()
+        v, Rf, Jf, held = forms()  # noqa: F841  (held: the points live while their forms are assembled)
         v.x.array[:] = shapes[name]().reshape(-1)
         return residual(Rf), jacobian(Jf)
 
@@ -96,6 +98,7 @@ def test_the_tangent_lags_only_until_a_jacobian_needs_it():
     at("two")
     r2 = residual(R)  # the tangent is the last displacement's
     ref_r, ref_j = fresh("two")
+    assert abs(ref_r).max() > 0.0 and abs(ref_j).max() > 0.0  # the states were evaluated
     assert np.allclose(r2, ref_r, rtol=1e-12, atol=1e-14 * abs(ref_r).max())
     assert np.allclose(jacobian(J), ref_j, rtol=1e-12, atol=1e-14 * abs(ref_j).max())
     at("inverted")
