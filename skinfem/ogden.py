@@ -189,6 +189,17 @@ def _logarithmic_strains(delta, c, L, ell) -> float:
 
 
 @numba.njit(cache=True, error_model="numpy")  # IEEE results (inf, nan), never a Python exception
+def _second_piola(dW, N, S) -> None:
+    """S = 2 sum_a dW/dc_a N_a N_a (the eigenvectors N_a the columns of N)."""
+    for i in range(3):
+        for j in range(3):
+            s = 0.0
+            for a in range(3):
+                s += 2.0 * dW[a] * N[i, a] * N[j, a]
+            S[i, j] = s
+
+
+@numba.njit(cache=True, error_model="numpy")  # IEEE results (inf, nan), never a Python exception
 def _stress(F, mu, alpha, W, P, D, V) -> None:
     """W, P at every point, and the spectral decomposition C - I = sum_a D_a V_a V_a that the tangent reuses
     (D = NaN where det F <= 0)."""
@@ -229,12 +240,7 @@ def _stress(F, mu, alpha, W, P, D, V) -> None:
             for a in range(3):
                 dW[a] += k * e * (E[a] - Em) / c[a]
         W[q] = w
-        for i in range(3):
-            for j in range(3):
-                s = 0.0
-                for a in range(3):
-                    s += 2.0 * dW[a] * N[i, a] * N[j, a]
-                S[i, j] = s
+        _second_piola(dW, N, S)
         for i in range(3):
             for j in range(3):
                 s = 0.0
@@ -281,12 +287,7 @@ def _tangent(F, mu, alpha, D, V, A) -> None:
                 a, b = _PAIRS[p]
                 dd = scale * _divided_power(c[a], c[b], L[a] - L[b], e - 1.0) + (1.0 + Em) / (c[a] * c[b])
                 theta[p] += 2.0 * k * e * dd
-        for i in range(3):
-            for j in range(3):
-                s = 0.0
-                for a in range(3):
-                    s += 2.0 * dW[a] * N[i, a] * N[j, a]
-                S[i, j] = s
+        _second_piola(dW, N, S)
         for i in range(3):
             for j in range(3):
                 fa = 0.0
