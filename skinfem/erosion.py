@@ -65,6 +65,9 @@ from .assembly import assemble_scalar, assemble_vector
 SCREEN = 0.5
 #: The eroded cells' spring, a fraction of the stiffest layer's shear modulus (regularisation only).
 SPRING = 1e-6
+#: The first id of the exterior-facet integrals over the faces next to the hole (one per local facet index), above
+#: every facet tag of :data:`skinfem.mesh.FACETS`.
+HOLE_FACETS = 100
 
 
 class CoreErosion:
@@ -141,7 +144,23 @@ class CoreErosion:
         self._exists = self._neighbours >= 0
         rim = np.union1d(core_all, self._neighbours[core_all][self._exists[core_all]])
         touch = np.unique(self._c2f[rim].ravel()).astype(np.int32)
-        self.contact_facets = dolfinx.mesh.meshtags(msh, tdim - 1, touch, np.full(touch.size, 1, dtype=np.int32))
+        # each of those facets is integrated once, on the rank that owns it, from one side (its first cell): the
+        # needle's contact depends on the facet's trace only, the same from either side, and a one-sided integral
+        # couples one cell's nodes (an interior-facet one couples two cells' in the Jacobian, which filled the
+        # factorisation and cost four times the insertions, measured). The facet's weight is carried by its side's
+        # cell, one component per local facet (``touch_weight``), and set from ``near`` on both sides.
+        touch = touch[(touch < msh.topology.index_map(tdim - 1).size_local) & (np.diff(offsets)[touch] == 2)]
+        side, other = linked[offsets[touch]], linked[offsets[touch] + 1]
+        local = np.argmax(self._c2f[side] == touch[:, None], axis=1)
+        self._touch = (side, other, local)
+        n_faces = self._c2f.shape[1]
+        #: (id, flattened (cell, local facet) pairs): the one-sided integration entities of the facets where the
+        #: needle can touch the hole, one id per local facet index (ids HOLE_FACETS + k).
+        self.touch_entities = [(HOLE_FACETS + k, np.column_stack([side[local == k], np.full((local == k).sum(), k)])
+                                .ravel().astype(np.int32)) for k in range(n_faces)]
+        self.touch_weight = dolfinx.fem.Function(dolfinx.fem.functionspace(msh, ("DG", 0, (n_faces,))),
+                                                 name="touch_weight")
+        self._touch_dof = self.touch_weight.function_space.dofmap.list.ravel()
         self.near = dolfinx.fem.Function(DG0, name="near_hole")
         self._in_core = np.zeros(cells_all, dtype=bool)
         self._in_core[core_all] = True
@@ -166,9 +185,11 @@ class CoreErosion:
         e.g. plane strain's unit weight, as it is)."""
         return abs(self.alive("+") - self.alive("-")) * ufl.as_ufl(f)("+")
 
-    def touching(self, f):
-        """``f`` on the interior facets of the living cells next to the hole (see ``near``)."""
-        return ufl.max_value(self.near("+"), self.near("-")) * ufl.as_ufl(f)("+")
+    def touching(self, f, ds) -> object:
+        """``f`` on the faces of the living cells next to the hole (see ``near``): ``ds`` is an exterior-facet
+        measure whose ids HOLE_FACETS + k hold :attr:`touch_entities`."""
+        terms = [self.touch_weight[k] * f * ds(HOLE_FACETS + k) for k, _ in enumerate(self.touch_entities)]
+        return sum(terms[1:], terms[0])
 
     def living_cells(self) -> np.ndarray:
         """This rank's cells (local and ghost) that are not eroded."""
@@ -302,6 +323,11 @@ class CoreErosion:
         near = alive[:n_local] & (~alive[nb] & exists).any(axis=1)
         self.near.x.array[self._dof[:n_local]] = near.astype(float)
         self.near.x.scatter_forward()
+        side, other, local = self._touch
+        near_all = self.near.x.array[self._dof]
+        weight = self.touch_weight.x.array.reshape(-1, len(self.touch_entities))
+        weight[:] = 0.0  # this rank's own (not scattered: each rank weights the facets it integrates)
+        weight[self._touch_dof[side], local] = np.maximum(near_all[side], near_all[other])
 
     def apply(self) -> int:
         """Erode the marked cells (the start of a step); the number eroded over all ranks."""

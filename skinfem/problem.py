@@ -68,15 +68,23 @@ class Problem:
         # Contact acts on the top surface and on the crack faces as they open; on the crack faces with the
         # cohesive law's nodal rule (dolfinx 0.9 drops one of two integrals over the same facets that use
         # different rules, one of them custom: measured, so each facet set keeps one rule).
-        self.ds_top = self.ds(FACETS["top"], metadata={"quadrature_degree": 2 * deg + 2})
-        self.ds_contact = sum((c.ds for c in self.cracks), self.ds_top)
-        # the interior facets a consumed core's hole can expose (those of the core's cells), and those where the
-        # needle's contact acts (of the core's cells and their neighbours: see skinfem.erosion)
         q_facet = {"quadrature_degree": 2 * deg + 2}
-        self.dS_exposed = (ufl.Measure("dS", domain=msh, metadata=q_facet, subdomain_data=self.erosion.core_facets)(1)
-                           if self.erosion is not None else None)
-        self.dS_touch = (ufl.Measure("dS", domain=msh, metadata=q_facet, subdomain_data=self.erosion.contact_facets)(1)
-                         if self.erosion is not None else None)
+        self.ds_top = self.ds(FACETS["top"], metadata=q_facet)
+        self.ds_contact = sum((c.ds for c in self.cracks), self.ds_top)
+        self.dS_exposed = self.ds_touch = None
+        if self.erosion is not None:
+            # the interior facets a consumed core's hole can expose (those of the core's cells); the faces where the
+            # needle's contact acts, one-sided (skinfem.erosion), beside the top surface in one measure (dolfinx 0.9
+            # takes one set of integration entities per integral type and form)
+            self.dS_exposed = ufl.Measure("dS", domain=msh, metadata=q_facet,
+                                          subdomain_data=self.erosion.core_facets)(1)
+            fdim = msh.topology.dim - 1
+            top = dolfinx.cpp.fem.compute_integration_domains(
+                dolfinx.fem.IntegralType.exterior_facet, msh.topology._cpp_object,
+                model.facet_tags.find(FACETS["top"]), fdim)
+            self.ds_touch = ufl.Measure("ds", domain=msh, metadata=q_facet,
+                                        subdomain_data=[(FACETS["top"], top), *self.erosion.touch_entities])
+            self.ds_contact = self.ds_touch(FACETS["top"])
         self.bcs = self._boundary_conditions()
         mu_f = scene.contact.friction_coefficient
         self.friction = (CoulombFriction(self.contact, mu_f, physics.friction_slip(scene), self.V, self.kin.position,
@@ -149,8 +157,7 @@ class Problem:
         if self.erosion is None:
             return density * self.w * self.ds_contact
         e = self.erosion
-        return (e.alive * density * self.w * self.ds_contact
-                + e.touching(density * self.w) * self.dS_touch)
+        return e.alive * density * self.w * self.ds_contact + e.touching(density * self.w, self.ds_touch)
 
     # -- energy ---------------------------------------------------------------------------------------------------
     def layer_dx(self, i: int, degree: int):
@@ -194,8 +201,18 @@ class Problem:
         eroded cells' regularising spring)."""
         total = self.elastic_energy(w, viscous=True) + self.contact_energy(w)
         if self.erosion is not None:
-            total += self.erosion.spring_energy(w, self.w, self.dx(metadata={"quadrature_degree": 2}))
+            total += self.erosion.spring_energy(w, self.w, self._spring_dx())
         return total
+
+    def _spring_dx(self):
+        """Where the eroded cells' spring acts: the core's cells (the only ones that erode), with a rule exact for
+        its grad-grad integrand; the layers' own rule where that is exact, so that a core cell's Jacobian is one
+        kernel and one insertion (an integral over every cell cost as much as the strain energy's, measured)."""
+        exact = 2 * self.scene.mesh.degree - 2
+        if self.q_dev < exact:  # a scene's lower rule: its own kernel (one subdomain mixing rules is not safe)
+            return self.dx(metadata={"quadrature_degree": exact})
+        core = tuple(layer_tag(i, True) for i in range(len(self.layers)))
+        return self.dx(core, metadata={"quadrature_degree": self.q_dev})
 
     def cohesive_work(self, w, v):
         """Virtual work of the crack tractions (None without cracks): the non-conservative part of the residual."""

@@ -140,6 +140,43 @@ def test_the_nodes_only_eroded_cells_hold_are_not_the_surface():
     assert abs(rim) < 1e-12 and below > 0.0  # the hole's rim, and the floor of living cells under the tip
 
 
+@pytest.mark.parametrize("model", ["axisymmetric", "quarter"])
+def test_the_needle_touches_each_face_next_to_the_hole_once(model):
+    """The contact on the hole is integrated one-sided, each face from one of its cells with the weight its two
+    cells' ``near`` give it: it equals the interior-facet integral over the same faces weighted by max(near+, near-)
+    (the formulation it replaced), in the needle's energy and in the touched area, with three rows of the core
+    eroded and the needle overlapping the hole's walls and floor."""
+    import dolfinx
+    import numpy as np
+    import ufl
+    from mpi4py import MPI
+
+    from skinfem import mesh as meshing
+    from skinfem.assembly import assemble_scalar
+    from skinfem.problem import Problem
+    from skinfem.scene import load_scene
+
+    extra = ['cohesive.mechanism="consumed-core"', "mesh.size_far_mm=0.1", "mesh.fine_radius_mm=0.04"]
+    scene = load_scene(SCENE, COARSE + ["cohesive.enabled=true", f'skin.model="{model}"']
+                       + (extra if model == "quarter" else []))
+    problem = Problem(scene, meshing.build(scene, MPI.COMM_WORLD))
+    e, msh = problem.erosion, problem.model.mesh
+    for _ in range(3):
+        e._set_alive(e.core[e._front()], 0.0)
+    problem.set_time(0.2)  # 70 um of travel: the needle overlaps the faces of the eroded rows' neighbours
+    rim = np.union1d(e.core, e._neighbours[e.core][e._exists[e.core]])
+    faces = np.unique(e._c2f[rim].ravel()).astype(np.int32)
+    tags = dolfinx.mesh.meshtags(msh, msh.topology.dim - 1, faces, np.ones(faces.size, dtype=np.int32))
+    dS = ufl.Measure("dS", domain=msh, subdomain_data=tags, metadata={"quadrature_degree": 6})(1)
+    weight = ufl.max_value(e.near("+"), e.near("-"))
+    density = problem.contact.energy_density(problem.kin.position(problem.u)) * problem.w
+    for f in (density, ufl.as_ufl(problem.w)):
+        two_sided = assemble_scalar(dolfinx.fem.form(weight * f("+") * dS))
+        one_sided = assemble_scalar(dolfinx.fem.form(e.touching(f, problem.ds_touch)))
+        assert two_sided > 0.0
+        assert one_sided == pytest.approx(two_sided, rel=1e-12)
+
+
 def test_the_3d_quarter_core_erodes_as_the_axisymmetric_one():
     """``cohesive.mechanism = 'consumed-core'`` in the 3D quarter model erodes the cylinder's core at the same
     2 Gc / Rc as the axisymmetric model: with a toughness low enough (2 J/m^2) for the paper's epidermis to reach it
