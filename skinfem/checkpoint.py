@@ -85,6 +85,17 @@ def flatten(state, comm: MPI.Comm, prefix: str = "") -> dict[str, np.ndarray]:
     return out
 
 
+def _entry(flat: dict[str, np.ndarray], key: str) -> np.ndarray:
+    """``flat[key]``, or a CheckpointError naming the run state the file does not hold (its scene had other
+    physics)."""
+    if key in flat:
+        return flat[key]
+    parts = [p.split(":", 1)[1] for p in key.split(_SEP) if ":" in p and not p.startswith(("v:", "f:", "n:"))]
+    where = "/".join(q for q in parts if q) or "the run's state"
+    raise CheckpointError(f"the checkpoint holds no {where!r}: it was written by a scene with other physics (resume "
+                          "with the run's own scene.toml, unchanged)")
+
+
 def fill(template, flat: dict[str, np.ndarray], prefix: str = ""):
     """The state of the file into the template's structure: its Functions set, its other leaves replaced."""
     if isinstance(template, dict):
@@ -94,16 +105,16 @@ def fill(template, flat: dict[str, np.ndarray], prefix: str = ""):
             return {k: fill(0.0, flat, f"{head}{k}{_SEP}") for k in sorted(keys)}
         return {k: fill(v, flat, f"{prefix}d:{k}{_SEP}") for k, v in template.items()}
     if isinstance(template, (list, tuple)):
-        n = int(flat[prefix + "l:len"])
+        n = int(_entry(flat, prefix + "l:len"))
         if n != len(template):
             raise CheckpointError(f"checkpoint: {prefix} holds {n} entries, this run {len(template)}")
         return [fill(v, flat, f"{prefix}l:{i}{_SEP}") for i, v in enumerate(template)]
     if isinstance(template, dolfinx.fem.Function):
-        _scatter(template, flat[prefix + "f:"])
+        _scatter(template, _entry(flat, prefix + "f:"))
         return template
     if prefix + "n:" in flat:
         return None
-    v = flat[prefix + "v:"]
+    v = _entry(flat, prefix + "v:")
     return v.item() if v.ndim == 0 else v
 
 

@@ -139,6 +139,13 @@ def test_resume_refuses_what_it_cannot_continue(tmp_path):
                                                                               "size_path_mm = 0.005"))
     p = subprocess.run(_cmd(1, "--resume", str(out)), cwd=REPO, capture_output=True, text=True)
     assert p.returncode == 2 and "another mesh" in p.stderr and "Traceback" not in p.stderr
+    # the run's mesh, other physics: friction, whose state the checkpoint does not hold
+    scene = (out / "scene.toml").read_text()
+    (out / "scene.toml").write_text(scene.replace("size_path_mm = 0.005", "size_path_mm = 0.004")
+                                    .replace("friction_coefficient = 0.0", "friction_coefficient = 0.3"))
+    p = subprocess.run(_cmd(1, "--resume", str(out)), cwd=REPO, capture_output=True, text=True)
+    assert p.returncode == 2 and "holds no 'problem/friction/" in p.stderr and "Traceback" not in p.stderr
+    (out / "scene.toml").write_text(scene)
     p = subprocess.run(_cmd(1, "--resume", str(tmp_path)), cwd=REPO, capture_output=True, text=True)
     assert p.returncode == 2 and "no scene.toml" in p.stderr
     p = subprocess.run(_cmd(1, "--resume", str(out), "--set", "mesh.refine=2"), cwd=REPO, capture_output=True,
