@@ -185,10 +185,10 @@ class CoreErosion:
         e.g. plane strain's unit weight, as it is)."""
         return abs(self.alive("+") - self.alive("-")) * ufl.as_ufl(f)("+")
 
-    def touching(self, f, ds) -> object:
+    def touching(self, f, ds):
         """``f`` on the faces of the living cells next to the hole (see ``near``): ``ds`` is an exterior-facet
-        measure whose ids HOLE_FACETS + k hold :attr:`touch_entities`."""
-        terms = [self.touch_weight[k] * f * ds(HOLE_FACETS + k) for k, _ in enumerate(self.touch_entities)]
+        measure whose subdomain data holds :attr:`touch_entities`."""
+        terms = [self.touch_weight[k] * f * ds(tag) for k, (tag, _) in enumerate(self.touch_entities)]
         return sum(terms[1:], terms[0])
 
     def living_cells(self) -> np.ndarray:

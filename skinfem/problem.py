@@ -69,10 +69,10 @@ class Problem:
         # cohesive law's nodal rule (dolfinx 0.9 drops one of two integrals over the same facets that use
         # different rules, one of them custom: measured, so each facet set keeps one rule).
         q_facet = {"quadrature_degree": 2 * deg + 2}
-        self.ds_top = self.ds(FACETS["top"], metadata=q_facet)
-        self.ds_contact = sum((c.ds for c in self.cracks), self.ds_top)
         self.dS_exposed = self.ds_touch = None
-        if self.erosion is not None:
+        if self.erosion is None:
+            self.ds_contact = sum((c.ds for c in self.cracks), self.ds(FACETS["top"], metadata=q_facet))
+        else:
             # the interior facets a consumed core's hole can expose (those of the core's cells); the faces where the
             # needle's contact acts, one-sided (skinfem.erosion), beside the top surface in one measure (dolfinx 0.9
             # takes one set of integration entities per integral type and form)
