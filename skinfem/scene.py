@@ -609,9 +609,10 @@ class Output(_Strict):
     plots: bool = True
     """Write force_depth.png and energy.png."""
     render: bool = True
-    """Write deformed.png: the deformed skin as a cross-section through the needle axis (serial runs)."""
+    """Write deformed.png: the deformed skin as a cross-section through the needle axis (in 3D also deformed_3d.png,
+    the view mirrored to the whole skin)."""
     animation: bool = False
-    """Also write insertion.gif: that cross-section at every field output (serial runs; a frame costs about 1 s)."""
+    """Also write insertion.gif: that cross-section at every field output (a frame costs about 1 s)."""
     checkpoint_steps: int = Field(default=1, ge=0, le=1000000)
     """Write a checkpoint every this many steps (0: by wall time only)."""
     checkpoint_wall_s: float | None = Field(default=None, gt=0.0, le=1e6)

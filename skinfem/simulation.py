@@ -276,7 +276,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
             _on_every_rank(comm, lambda: puncture_events.write(now, out / "events.csv"), rank0=True)
         if fields is not None and info.output:
             _on_every_rank(comm, lambda: fields.write(info.time, problem.u, stresses.cells))
-        if out is not None and scene.output.animation and info.output and comm.size == 1:
+        if out is not None and scene.output.animation and info.output:
             frames = out / "frames"
             frames.mkdir(exist_ok=True)
             _render(problem, stresses.cells, frames / f"frame_{info.step:06d}.png",
@@ -330,7 +330,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
         energy_plot(rows, out / "energy.png", scene.title)
     if out is not None and rows and scene.output.render and stresses.cells is not None:
         _render(problem, stresses.cells, out / "deformed.png", scene.title, say)
-    if out is not None and scene.output.animation and comm.size == 1 and (out / "frames").is_dir():
+    if out is not None and scene.output.animation and comm.rank == 0 and (out / "frames").is_dir():
         _animate(out / "frames", out / "insertion.gif", say)
     result = RunResult(rows, dofs, len(rows), totals["newton"], totals["krylov"], totals["cutbacks"],
                        effort.wall(), out, found, regime, stepper.stop_reason)
@@ -489,17 +489,17 @@ def _animate(frames: Path, gif: Path, say) -> None:
 
 
 def _render(problem, vm_cells, path, title, say, final_window: bool = False) -> None:
-    """deformed.png: the deformed skin as a full cross-section through the needle axis (:mod:`skinfem.render`);
+    """deformed.png: the deformed skin as a full cross-section through the needle axis (:mod:`skinfem.render`),
+    and in 3D deformed_3d.png, the view mirrored to the whole skin; every rank's cells, drawn by rank 0.
     ``final_window``: framed for the run's final travel (the frames of an animation keep one frame)."""
-    msh = problem.model.mesh
-    if msh.comm.size > 1:
-        say("skinfem: deformed.png is rendered by serial runs only (open fields.xdmf in ParaView)")
-        return
     from .mesh import FACETS
-    from .render import cross_section_png
+    from .render import gather_cells, gather_section, owned_cells, section
 
+    msh = problem.model.mesh
+    comm = msh.comm
     u1 = dolfinx.fem.Function(dolfinx.fem.functionspace(msh, ("Lagrange", 1, (msh.geometry.dim,))))
     u1.interpolate(problem.u)
+    u1.x.scatter_forward()
     sc = problem.scene
     depth = -float(problem.tip.value)
     if final_window:
@@ -516,15 +516,20 @@ def _render(problem, vm_cells, path, title, say, final_window: bool = False) -> 
         tags = problem.model.facet_tags
         plane = np.concatenate([tags.find(FACETS["sym_y"]), tags.find(FACETS["crack_y"])])
     alive = problem.erosion.cell_alive() if problem.erosion is not None else None
+    cut = gather_section(comm, section(u1, vm_cells, problem.layer_of_cell, alive, plane))
+    view = gather_cells(comm, owned_cells(u1, vm_cells)) if msh.geometry.dim == 3 and not final_window else None
+    if comm.rank != 0:
+        return
+    from .render import cross_section_png, deformed_png
+
+    assert cut is not None, "gathered on rank 0"
     try:
-        cross_section_png(msh, u1, vm_cells, problem.layer_of_cell, path, title, window, outline, alive, plane)
+        cross_section_png(cut, path, title, window, outline)
     except Exception as err:  # a picture must not cost the run; say why it is missing
         say(f"skinfem: {path.name} not written: {err}")
-    if msh.geometry.dim == 3 and not final_window:  # and the 3D view, mirrored to the whole skin
-        from .render import deformed_png
-
+    if view is not None:
         mirrors = {"quarter": ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)), "half": ((0.0, 1.0, 0.0),)}[sc.skin.model]
         try:
-            deformed_png(u1, vm_cells, path.with_name(path.stem + "_3d.png"), title, mirrors=mirrors)
+            deformed_png(view, path.with_name(path.stem + "_3d.png"), title, mirrors=mirrors)
         except Exception as err:
             say(f"skinfem: {path.stem}_3d.png not written: {err}")

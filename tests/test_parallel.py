@@ -75,3 +75,37 @@ def test_serial_equals_two_ranks(kind, tmp_path):
         assert serial[-1]["eroded_energy_mJ"] > 0 and serial[-1]["friction_dissipation_mJ"] > 0
     if kind == "erosion-griffith":  # trial erosions kept and undone alike on both partitions
         assert serial[-1]["eroded_energy_mJ"] > 0 and serial[-1]["crack_through_mm"] > 0.0
+
+
+PICTURES = {
+    "plane-strain": ['skin.model="plane-strain"', "cohesive.enabled=true", "motion.final_depth_mm=0.05",
+                     "mesh.size_path_mm=0.008"],
+    "quarter": CASES["quarter"],
+}
+
+
+def _pixels(path: Path):
+    import numpy as np
+    from PIL import Image
+
+    return np.asarray(Image.open(path).convert("RGB"), dtype=float)
+
+
+@pytest.mark.parametrize("kind", sorted(PICTURES))
+def test_pictures_hold_every_rank(kind, tmp_path):
+    """The cross-section of `mpirun -n 2` is drawn by rank 0 from both ranks' cells: the serial run's picture to
+    the pixel, but for antialiasing (a rank's cells alone, or none, would leave half of it blank); in 3D the
+    mirrored view is written too."""
+    overrides = PICTURES[kind] + ["output.plots=false", "output.xdmf=false", "output.render=true"]
+    run(load_scene(None, overrides), tmp_path / "serial", log=lambda m: None)
+    sets = sum((["--set", o] for o in overrides), [])
+    p = subprocess.run(["mpirun", "-n", "2", sys.executable, "-m", "skinfem", "run", "--out",
+                        str(tmp_path / "mpi"), *sets], capture_output=True, text=True, cwd=REPO, timeout=900)
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    a, b = _pixels(tmp_path / "serial" / "deformed.png"), _pixels(tmp_path / "mpi" / "deformed.png")
+    assert a.shape == b.shape
+    differ = (abs(a - b).max(axis=2) > 40).mean()
+    assert differ < 0.002, f"{differ:.2%} of the pixels differ"
+    if kind == "quarter":
+        for folder in ("serial", "mpi"):
+            assert (tmp_path / folder / "deformed_3d.png").stat().st_size > 20000
