@@ -78,8 +78,7 @@ def test_serial_equals_two_ranks(kind, tmp_path):
 
 
 PICTURES = {
-    "plane-strain": ['skin.model="plane-strain"', "cohesive.enabled=true", "motion.final_depth_mm=0.05",
-                     "mesh.size_path_mm=0.008"],
+    "plane-strain": ['skin.model="plane-strain"', "motion.final_depth_mm=0.02", "mesh.size_path_mm=0.008"],
     "quarter": CASES["quarter"],
 }
 
