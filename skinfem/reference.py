@@ -16,7 +16,8 @@ from . import scene as schema
 #: The sections in the order of a scene file, with the TOML table each is read from.
 SECTIONS = [("", schema.Scene), ("skin", schema.Skin), ("[[skin.layers]]", schema.Layer),
             ("[[skin.layers.prony]]", schema.PronyTerm), ("cohesive", schema.Cohesive),
-            ("cohesive.layers.<name>", schema.LayerFracture), ("needle", schema.Needle), ("motion", schema.Motion),
+            ("cohesive.layers.<name>", schema.LayerFracture), ("needle", schema.Needle),
+            ("motion", schema.PrescribedMotion), ("motion", schema.ImpactMotion),
             ("contact", schema.Contact), ("mesh", schema.Mesh), ("solver", schema.Solver),
             ("output", schema.Output)]
 
@@ -26,10 +27,12 @@ _BOUNDS = {"gt": "> {}", "ge": ">= {}", "lt": "< {}", "le": "<= {}", "min_length
 
 def _type(annotation) -> str:
     origin, args = typing.get_origin(annotation), typing.get_args(annotation)
+    if origin is typing.Annotated:  # a tagged union's member, or the union itself
+        return _type(args[0])
     if origin is typing.Literal:
         return "one of " + ", ".join(f"`{a!r}`".replace("'", '"') for a in args)
     if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
-        parts = [_type(a) for a in args if a is not type(None)]
+        parts = list(dict.fromkeys(_type(a) for a in args if a is not type(None)))
         return " or ".join(parts) + (" or none" if type(None) in args else "")
     if origin is list:
         return f"list of {_type(args[0])}"
@@ -82,6 +85,9 @@ def markdown() -> str:
              "section's text states.", ""]
     for table, model in SECTIONS:
         title = table if table.startswith("[[") else (f"[{table}]" if table else "top level")
+        tag = model.model_fields.get("drive")
+        if tag is not None:  # a member of a tagged union: the table it is, told by its tag
+            title += f'` with `drive = "{typing.get_args(tag.annotation)[0]}"'
         lines += [f"## `{title}`", "", _doc(model), "", "| key | type | default | allowed | meaning |",
                   "|---|---|---|---|---|"]
         for name, field in model.model_fields.items():

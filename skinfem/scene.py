@@ -19,9 +19,9 @@ import math
 import re
 import tomllib
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, field_validator, model_validator
 
 from . import skins
 
@@ -369,57 +369,39 @@ class Needle(_Strict):
         return self
 
 
-class Motion(_Strict):
-    """How the needle moves along -z.
+class _Motion(_Strict):
+    """What both drives share: the run ends at final_time_s or when the tip has travelled final_depth_mm, whichever
+    comes first."""
 
-    ``drive = "velocity"``: prescribed, velocity ramped linearly from 0 over ramp_time_s, then constant
-    (velocity_mm_per_s). ``drive = "impact"``: a rigid needle (or patch) of mass needle_mass_mg, starting with
-    impact_velocity_mm_per_s and pushed by a constant drive_force_N, moves under the skin's contact force
-    (:mod:`skinfem.impact`); it needs final_time_s, and final_depth_mm bounds its travel. In plane strain the
-    mass and the drive force are per mm of blade, like the forces.
-    The run ends at final_time_s or when the tip has travelled final_depth_mm, whichever comes first (an impact
-    also ends when the needle has rebounded clear of the skin)."""
+    drive: Literal["velocity", "impact"]
+    """'velocity' (prescribed) or 'impact' (a mass moving under the skin's force)."""
+    final_time_s: float | None = Field(default=None, gt=0.0, le=1e5)
+    """End time (s); needed for an impact."""
+    final_depth_mm: float | None = Field(default=0.1, gt=0.0, le=20.0)
+    """Largest needle travel (mm): the run ends there."""
 
-    drive: Literal["velocity", "impact"] = "velocity"
+
+class PrescribedMotion(_Motion):
+    """``drive = "velocity"``: the needle moves along -z at a prescribed velocity, ramped linearly from 0 over
+    ramp_time_s, then constant (velocity_mm_per_s)."""
+
+    drive: Literal["velocity"] = "velocity"
     """'velocity' (prescribed) or 'impact' (a mass moving under the skin's force)."""
     velocity_mm_per_s: float = Field(default=0.36, gt=0.0, le=1e5)
     """Prescribed needle speed after the ramp (mm/s)."""
     ramp_time_s: float = Field(default=0.1, ge=0.0, le=1e4)
     """Time over which the speed ramps up linearly from 0 (s)."""
-    final_time_s: float | None = Field(default=None, gt=0.0, le=1e5)
-    """End time (s); needed for an impact."""
-    final_depth_mm: float | None = Field(default=0.1, gt=0.0, le=20.0)
-    """Largest needle travel (mm): the run ends there."""
-    needle_mass_mg: float = Field(default=1.0, gt=0.0, le=1e6)  # the paper's needle: 1 mg
-    """Impact: mass of the needle or patch (mg; per mm of blade in plane strain)."""
-    impact_velocity_mm_per_s: float = Field(default=1000.0, ge=0.0, le=1e5)
-    """Impact: initial needle speed (mm/s)."""
-    drive_force_N: float = Field(default=0.0, ge=0.0, le=1e3)
-    """Impact: constant force pushing the needle (N; per mm of blade in plane strain)."""
 
     @model_validator(mode="after")
-    def _an_end(self) -> "Motion":
+    def _an_end(self) -> "PrescribedMotion":
         if self.final_time_s is None and self.final_depth_mm is None:
             raise ValueError("set final_time_s or final_depth_mm (neither is set)")
-        if self.drive == "impact":
-            if self.final_time_s is None:
-                raise ValueError("drive = 'impact' needs final_time_s (the travel is an outcome, not an input)")
-            if self.final_depth_mm is None:
-                raise ValueError("drive = 'impact' needs final_depth_mm (the largest travel allowed)")
-            if self.impact_velocity_mm_per_s == 0.0 and self.drive_force_N == 0.0:
-                raise ValueError("drive = 'impact' with impact_velocity_mm_per_s = 0 and drive_force_N = 0: "
-                                 "nothing moves the needle")
         return self
 
     @property
-    def needle_mass(self) -> float:
-        """Needle mass in t (1 mg = 1e-9 t)."""
-        return self.needle_mass_mg * 1e-9
-
-    @property
     def speed(self) -> float:
-        """Characteristic needle speed (mm/s): the prescribed velocity, or the impact velocity."""
-        return self.impact_velocity_mm_per_s if self.drive == "impact" else self.velocity_mm_per_s
+        """Characteristic needle speed (mm/s): the prescribed velocity."""
+        return self.velocity_mm_per_s
 
     def travel(self, t: float) -> float:
         """Needle travel in mm at time t in s."""
@@ -442,16 +424,76 @@ class Motion(_Strict):
     @property
     def end_time(self) -> float:
         times = [t for t in (self.final_time_s,) if t is not None]
-        if self.final_depth_mm is not None and self.drive == "velocity":
+        if self.final_depth_mm is not None:
             times.append(self.time_at_travel(self.final_depth_mm))
         return min(times)
 
     @property
     def max_travel(self) -> float:
         """Largest needle travel (mm) the run can reach."""
-        if self.drive == "impact" and self.final_depth_mm is not None:  # an impact has one (checked)
-            return self.final_depth_mm
         return self.travel(self.end_time)
+
+
+class ImpactMotion(_Motion):
+    """``drive = "impact"``: a rigid needle (or patch) of mass needle_mass_mg, starting with
+    impact_velocity_mm_per_s and pushed by a constant drive_force_N, moves under the skin's contact force
+    (:mod:`skinfem.impact`); it needs final_time_s, and final_depth_mm bounds its travel (it also ends when the
+    needle has rebounded clear of the skin). In plane strain the mass and the drive force are per mm of blade, like
+    the forces."""
+
+    drive: Literal["impact"]
+    """'velocity' (prescribed) or 'impact' (a mass moving under the skin's force)."""
+    needle_mass_mg: float = Field(default=1.0, gt=0.0, le=1e6)  # the paper's needle: 1 mg
+    """Mass of the needle or patch (mg; per mm of blade in plane strain)."""
+    impact_velocity_mm_per_s: float = Field(default=1000.0, ge=0.0, le=1e5)
+    """Initial needle speed (mm/s)."""
+    drive_force_N: float = Field(default=0.0, ge=0.0, le=1e3)
+    """Constant force pushing the needle (N; per mm of blade in plane strain)."""
+
+    @model_validator(mode="after")
+    def _an_end(self) -> "ImpactMotion":
+        if self.final_time_s is None:
+            raise ValueError("drive = 'impact' needs final_time_s (the travel is an outcome, not an input)")
+        if self.final_depth_mm is None:
+            raise ValueError("drive = 'impact' needs final_depth_mm (the largest travel allowed)")
+        if self.impact_velocity_mm_per_s == 0.0 and self.drive_force_N == 0.0:
+            raise ValueError("drive = 'impact' with impact_velocity_mm_per_s = 0 and drive_force_N = 0: "
+                             "nothing moves the needle")
+        return self
+
+    @property
+    def needle_mass(self) -> float:
+        """Needle mass in t (1 mg = 1e-9 t)."""
+        return self.needle_mass_mg * 1e-9
+
+    @property
+    def speed(self) -> float:
+        """Characteristic needle speed (mm/s): the impact velocity."""
+        return self.impact_velocity_mm_per_s
+
+    @property
+    def end_time(self) -> float:
+        assert self.final_time_s is not None, "checked"
+        return self.final_time_s
+
+    @property
+    def max_travel(self) -> float:
+        """Largest needle travel (mm) the run can reach."""
+        assert self.final_depth_mm is not None, "checked"
+        return self.final_depth_mm
+
+
+def _drive(value: Any) -> str:
+    """The motion's tag: its ``drive`` ('velocity' when not given)."""
+    drive = value.get("drive", "velocity") if isinstance(value, dict) else getattr(value, "drive", "velocity")
+    return drive if drive in ("velocity", "impact") else "invalid"
+
+
+#: How the needle moves along -z: prescribed (:class:`PrescribedMotion`) or an impact (:class:`ImpactMotion`),
+#: told apart by ``drive``.
+Motion = Annotated[Annotated[PrescribedMotion, Tag("velocity")] | Annotated[ImpactMotion, Tag("impact")],
+                   Discriminator(_drive, custom_error_type="invalid_drive",
+                                 custom_error_message="Input should be 'velocity' or 'impact'")]
 
 
 class Contact(_Strict):
@@ -630,7 +672,7 @@ class Scene(_Strict):
     """Fracture of the skin."""
     needle: Needle = Field(default_factory=Needle)
     """The rigid needle."""
-    motion: Motion = Field(default_factory=Motion)
+    motion: Motion = Field(default_factory=PrescribedMotion)
     """How the needle moves."""
     contact: Contact = Field(default_factory=Contact)
     """Needle-skin contact."""
@@ -716,6 +758,9 @@ class Scene(_Strict):
             if self.cohesive.planes == 2 and skin.model != "quarter":
                 raise ValueError(f"cohesive.planes = 2 (cross-shaped crack) needs skin.model = 'quarter', "
                                  f"not {skin.model!r}")
+            if self.cohesive.planes == 2 and core:
+                raise ValueError("cohesive.planes = 2 (cross-shaped crack) acts on symmetry-plane cracks, not on a "
+                                 "consumed core (cohesive.mechanism = 'consumed-core')")
             try:
                 physics.cohesive_law(self)
             except ValueError as err:
@@ -761,10 +806,36 @@ _BOUND_WORDS = {"gt": "greater than", "ge": "greater than or equal to", "lt": "l
                 "le": "less than or equal to"}
 
 
+#: The tagged unions of the scene: section -> (its tag field, the model of each tag).
+_UNIONS: dict[str, tuple[str, dict[str, type[BaseModel]]]] = {
+    "motion": ("drive", {"velocity": PrescribedMotion, "impact": ImpactMotion})}
+
+
+def _untag(e: Any) -> tuple[list, str | None]:
+    """An error's location without the tag pydantic puts after a union's section, and that tag."""
+    loc = list(e["loc"])
+    if loc and loc[0] in _UNIONS and len(loc) > 1 and loc[1] in _UNIONS[loc[0]][1]:
+        return [loc[0], *loc[2:]], str(loc[1])
+    return loc, None
+
+
 def _format_errors(err: ValidationError) -> str:
     lines = []
     for e in err.errors():
-        loc = ".".join(str(p) for p in e["loc"])
+        where, tag = _untag(e)
+        if e["type"] == "invalid_drive":  # the tag itself: name its field
+            field = _UNIONS[where[0]][0]
+            value = e["input"].get(field) if isinstance(e["input"], dict) else e["input"]
+            lines.append(f"  {where[0]}.{field} = {value!r}: {e['msg']}")
+            continue
+        if e["type"] == "extra_forbidden" and tag is not None and len(where) == 2:
+            field, models = _UNIONS[where[0]]
+            other = [t for t, m in models.items() if t != tag and where[1] in m.model_fields]
+            if other:
+                lines.append(f"  {where[0]}.{where[1]} = {e['input']!r}: a field of {field} = {other[0]!r}, not of "
+                             f"{field} = {tag!r}")
+                continue
+        loc = ".".join(str(p) for p in where)
         msg = e["msg"].removeprefix("Value error, ")
         bound = next(((k, v) for k, v in e.get("ctx", {}).items() if k in _BOUND_WORDS), None)
         if bound is not None and isinstance(bound[1], (int, float)):  # 1e-15, not 0.000000000000001

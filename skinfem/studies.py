@@ -139,6 +139,9 @@ IMPACT_MASSES_MG = (1.0, 100.0)
 def speed(scene_path, overrides, out: Path, overwrite: bool = False) -> list[dict]:
     base = load_scene(scene_path, overrides)
     visco = [f"skin.layers.{i}.prony={STUDY_PRONY}" for i, layer in enumerate(base.skin.layers) if not layer.prony]
+    if base.motion.drive != "velocity":
+        raise SceneError(f"the speed study prescribes the needle's speed: motion.drive = {base.motion.drive!r} "
+                         "should be 'velocity'")
     ramp = base.motion.ramp_time_s
     variants = []
     for v, t in TABLE3.items():
@@ -214,11 +217,10 @@ def impact(scene_path, overrides, out: Path, overwrite: bool = False) -> list[di
         for v_ms in IMPACT_SPEEDS_M_PER_S:
             v = v_ms * 1e3  # mm/s
             step = 2e-3 / v  # 2 um of travel a step at the impact speed
-            variants.append((f"m{m:g}mg-v{v_ms:g}", ['motion.drive="impact"', f"motion.needle_mass_mg={m}",
-                                                     f"motion.impact_velocity_mm_per_s={v}",
-                                                     f"motion.final_time_s={4.0 * depth / v}",
-                                                     f"motion.final_depth_mm={depth}", 'solver.analysis="auto"',
-                                                     f"solver.dt_max_s={step}", f"solver.dt_initial_s={step / 2}"],
+            motion = (f'motion={{drive = "impact", needle_mass_mg = {m!r}, impact_velocity_mm_per_s = {v!r}, '
+                      f'final_time_s = {4.0 * depth / v!r}, final_depth_mm = {depth!r}}}')  # the scene's replaced
+            variants.append((f"m{m:g}mg-v{v_ms:g}", [motion, 'solver.analysis="auto"', f"solver.dt_max_s={step}",
+                                                     f"solver.dt_initial_s={step / 2}"],
                              dict(mass_mg=m, impact_velocity_m_per_s=v_ms)))
     table, results = _run_variants("impact", variants, scene_path, overrides, out, overwrite)
     for row, result in zip(table, results):
