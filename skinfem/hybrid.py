@@ -66,6 +66,9 @@ class _Relaxer(ABC):
     @abstractmethod
     def solve(self, static: NonlinearSolver) -> SolveStats: ...
 
+    def close(self) -> None:
+        """Free the relaxation's own PETSc objects."""
+
     def _say(self, msg: str) -> None:
         if self.log is not None:
             self.log("    " + msg)
@@ -146,6 +149,9 @@ class Relaxation(_Relaxer):
                 wait, since = min(2 * wait, 16), 0
         self._say(f"relaxation reached no equilibrium in {self.max_steps} attempts (tau {tau:.3g} s^2)")
         raise SolverError(f"relaxation reached no equilibrium in {self.max_steps} attempts", its, float("nan"))
+
+    def close(self) -> None:
+        self.solver.destroy()
 
 
 class DynamicRelaxation(_Relaxer):
@@ -285,6 +291,12 @@ class QuasiStaticWithSnaps(Stepper):
         self.kind, self.snaps, self.relaxed_kinetic = str(state["kind"]), int(state["snaps"]), state["relaxed_kinetic"]
         self._attempt, self._wait, self._since = str(state["attempt"]), int(state["wait"]), int(state["since"])
         self._lost_at, self._failed_at, self.loaded_force = state["lost_at"], state["failed_at"], state["loaded_force"]
+
+    def close(self) -> None:
+        self.qs.close()
+        self.ga.close()
+        if self.relax is not None:
+            self.relax.close()
 
     def save(self):
         self.qs.save()

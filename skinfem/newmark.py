@@ -122,6 +122,10 @@ class GeneralizedAlpha(Stepper):
         self.damping_dissipation = float(state["damping_dissipation"])
         self.save()
 
+
+    def close(self) -> None:
+        self.solver.destroy()
+
     def save(self):
         for s, f in zip(self._saved, (self.u, self.u_n, self.v_n, self.a_n)):
             s[:] = f.x.array

@@ -60,6 +60,9 @@ class QuasiStatic(Stepper):
         self.step_prev = state["step_prev"]
         self.save()
 
+    def close(self) -> None:
+        self.solver.destroy()
+
     def accept(self, t, dt):
         self.u_prev[:] = self._saved
         self.step_prev = self.load(t) - self.load(t - dt)

@@ -108,6 +108,9 @@ class Stepper(ABC):
     @abstractmethod
     def load_state(self, state: dict) -> None: ...
 
+    def close(self) -> None:
+        """Free the stepper's PETSc objects (solvers, matrices): the run is over."""
+
     def run(self, control: TimeControl, on_step=None, t0: float = 0.0, dt0: float | None = None,
             n0: int = 0, hold0: int = 0, recall0: float = 0.0,
             constraint: Constraint | None = None) -> list[StepInfo]:

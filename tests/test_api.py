@@ -39,3 +39,24 @@ def test_simulate_twice_and_read_the_history(tmp_path):
     np.testing.assert_allclose(y, 1e3 * h["reaction_force_N"])
     with pytest.raises(KeyError, match="not a history column"):
         a.plot("force")
+
+
+
+@pytest.mark.parametrize("analysis", ["quasi-static", "hybrid"])
+def test_a_finished_run_frees_its_solvers(analysis, monkeypatch):
+    """Every nonlinear solver a run made (each with its Jacobian and, with MUMPS, its factors) is destroyed when the
+    run ends, not when Python's garbage collector gets to it: a notebook that runs scene after scene holds no old
+    run's factors, and under MPI every rank frees them at the same point."""
+    from skinfem import solver
+
+    made = []
+    init = solver.NonlinearSolver.__init__
+
+    def recording(self, *args, **kwargs):
+        init(self, *args, **kwargs)
+        made.append(self)
+
+    monkeypatch.setattr(solver.NonlinearSolver, "__init__", recording)
+    skinfem.simulate(skinfem.load(None, solver={"analysis": analysis}, **CHEAP), log=lambda m: None)
+    assert len(made) >= (2 if analysis == "hybrid" else 1)
+    assert all(s.snes.handle == 0 and s.A.handle == 0 for s in made)

@@ -93,7 +93,8 @@ DICTS = [
     ({"skin": {"model": "quarter"}, "cohesive": {"enabled": True, "mechanism": "consumed-core", "planes": 2}},
      ["cohesive.planes = 2", "not on a consumed core"]),
     # a field of the other drive: an impact's mass on a prescribed motion, a prescribed speed on an impact
-    ({"motion": {"needle_mass_mg": 5.0}}, ["motion.needle_mass_mg = 5.0", "drive = 'impact', not of drive = 'velocity'"]),
+    ({"motion": {"needle_mass_mg": 5.0}},
+     ["motion.needle_mass_mg = 5.0", "drive = 'impact', not of drive = 'velocity'"]),
     ({"motion": {"drive": "impact", "final_time_s": 1e-4, "velocity_mm_per_s": 1.0}},
      ["motion.velocity_mm_per_s = 1.0", "drive = 'velocity', not of drive = 'impact'"]),
     ({"contact": {"friction_coefficient": 5.0}}, ["contact.friction_coefficient = 5.0", "less than or equal to 2"]),
