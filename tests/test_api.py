@@ -41,7 +41,6 @@ def test_simulate_twice_and_read_the_history(tmp_path):
         a.plot("force")
 
 
-
 @pytest.mark.parametrize("analysis", ["quasi-static", "hybrid"])
 def test_a_finished_run_frees_its_solvers(analysis, monkeypatch):
     """Every nonlinear solver a run made (each with its Jacobian and, with MUMPS, its factors) is destroyed when the
