@@ -55,7 +55,6 @@ class NeedleImpact(Stepper):
         self.s, self.v, self.a = float(state["s"]), float(state["v"]), float(state["a"])
         self._s_trial, self.k_contact = float(state["s_trial"]), float(state["k_contact"])
 
-
     def close(self) -> None:
         self.skin.close()
 

@@ -122,7 +122,6 @@ class GeneralizedAlpha(Stepper):
         self.damping_dissipation = float(state["damping_dissipation"])
         self.save()
 
-
     def close(self) -> None:
         self.solver.destroy()
 
