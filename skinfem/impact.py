@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import newmark
 from .solver import SolverError, SolveStats
 from .stepping import Stepper
 
@@ -36,11 +37,10 @@ class NeedleImpact(Stepper):
 
     # the needle's Newmark relations at trial end-of-step travel s
     def _acc(self, s: float, dt: float) -> float:
-        b = self.beta
-        return (s - self.s - dt * self.v) / (b * dt * dt) - (1.0 / (2.0 * b) - 1.0) * self.a
+        return newmark.acceleration(s, self.s, self.v, self.a, dt, self.beta)
 
     def _residual(self, s: float, dt: float, force: float) -> float:
-        a_alpha = (1.0 - self.am) * self._acc(s, dt) + self.am * self.a
+        a_alpha = newmark.alpha_level(self._acc(s, dt), self.a, self.am)
         return self.m * a_alpha + force - self.drive
 
     def trial_balanced(self):
@@ -66,11 +66,11 @@ class NeedleImpact(Stepper):
 
     def predict(self, t, dt):
         self.skin.predict(t, dt)
-        self._s_trial = self.s + dt * self.v + (0.5 - self.beta) * dt * dt * self.a
+        self._s_trial = newmark.predictor(self.s, self.v, self.a, dt, self.beta)
 
     def _solve_at(self, s: float, t: float, dt: float) -> tuple[float, float, SolveStats]:
         """Solve the skin step with the needle at the alpha-level of trial end travel s: (residual, F_c, stats)."""
-        self.place((1.0 - self.af) * s + self.af * self.s)
+        self.place(newmark.alpha_level(s, self.s, self.af))
         stats = self.skin.solve(t, dt)
         force = self.contact_force()
         return self._residual(s, dt, force), force, stats
@@ -101,7 +101,7 @@ class NeedleImpact(Stepper):
     def accept(self, t, dt):
         s = self._s_trial
         a_new = self._acc(s, dt)
-        self.v = self.v + dt * ((1.0 - self.gamma) * self.a + self.gamma * a_new)
+        self.v = newmark.velocity(self.v, self.a, a_new, dt, self.gamma)
         self.s, self.a = s, a_new
         self.skin.accept(t, dt)
 

@@ -31,6 +31,28 @@ def parameters(scheme: str, rho_inf: float = 1.0) -> dict[str, float]:
     raise ValueError(f"scheme = {scheme!r}: allowed 'newmark' or 'generalized-alpha'")
 
 
+# Newmark's relations, written once for every kind of value they are used on: UFL expressions (the residual),
+# numpy arrays of dofs (the update) and floats (the needle's own dynamics, skinfem.impact).
+def acceleration(u, u_n, v_n, a_n, dt, beta):
+    """a_{n+1} from the end-of-step displacement u."""
+    return (u - u_n - dt * v_n) / (beta * dt * dt) - (1.0 / (2.0 * beta) - 1.0) * a_n
+
+
+def velocity(v_n, a_n, a, dt, gamma):
+    """v_{n+1} from the end-of-step acceleration a."""
+    return v_n + dt * ((1.0 - gamma) * a_n + gamma * a)
+
+
+def predictor(u_n, v_n, a_n, dt, beta):
+    """The end-of-step displacement for a_{n+1} = 0: u_n + dt v_n + (1/2 - beta) dt^2 a_n."""
+    return u_n + dt * v_n + (0.5 - beta) * dt * dt * a_n
+
+
+def alpha_level(x, x_n, alpha):
+    """(1 - alpha) x_{n+1} + alpha x_n."""
+    return (1.0 - alpha) * x + alpha * x_n
+
+
 class GeneralizedAlpha(Stepper):
     """``energy(w)`` potential energy form of a displacement expression, ``mass(a, v)`` the mass form,
     ``set_time(t)`` moves the loading to time t. ``self.u_alpha`` is the displacement at the alpha-level.
@@ -52,18 +74,18 @@ class GeneralizedAlpha(Stepper):
         self.a_n = dolfinx.fem.Function(V, name="acceleration")
         msh = V.mesh
         self.dt = dolfinx.fem.Constant(msh, 1.0)
-        dt, b = self.dt, self.beta
-        a_new = (u - self.u_n - dt * self.v_n) / (b * dt**2) - (1.0 / (2.0 * b) - 1.0) * self.a_n
-        self.u_alpha = (1.0 - self.af) * u + self.af * self.u_n
-        a_alpha = (1.0 - self.am) * a_new + self.am * self.a_n
+        dt = self.dt
+        a_new = acceleration(u, self.u_n, self.v_n, self.a_n, dt, self.beta)
+        self.u_alpha = alpha_level(u, self.u_n, self.af)
+        a_alpha = alpha_level(a_new, self.a_n, self.am)
         v, du = ufl.TestFunction(V), ufl.TrialFunction(V)
         F = mass(a_alpha, v) + (1.0 / (1.0 - self.af)) * ufl.derivative(energy(self.u_alpha), u, v)
         if work is not None and (extra := work(self.u_alpha, v)) is not None:
             F = F + extra
         self.damping_dissipation = 0.0
         self._damp_form = None
-        v_new = self.v_n + dt * ((1.0 - self.gamma) * self.a_n + self.gamma * a_new)
-        if damping is not None and (C := damping((1.0 - self.af) * v_new + self.af * self.v_n, v)) is not None:
+        v_new = velocity(self.v_n, self.a_n, a_new, dt, self.gamma)
+        if damping is not None and (C := damping(alpha_level(v_new, self.v_n, self.af), v)) is not None:
             F = F + C
             self.v_mid = dolfinx.fem.Function(V)
             self._damp_form = dolfinx.fem.form(damping(self.v_mid, self.v_mid))
@@ -107,7 +129,7 @@ class GeneralizedAlpha(Stepper):
 
     def trial_balanced(self):
         """The trial step's alpha-level displacement (1 - af) u + af u_n."""
-        self._u_alpha_trial.x.array[:] = (1.0 - self.af) * self.u.x.array + self.af * self.u_n.x.array
+        self._u_alpha_trial.x.array[:] = alpha_level(self.u.x.array, self.u_n.x.array, self.af)
         return self._u_alpha_trial
 
     def state(self) -> dict:
@@ -137,8 +159,7 @@ class GeneralizedAlpha(Stepper):
         self.dt.value = dt
         # Newmark predictor with a_{n+1} = 0: u = u_n + dt v_n + (1/2 - beta) dt^2 a_n. (The constant-acceleration
         # one, dt^2/2 a_n, inverted elements after a snap-through had left huge a_n: measured.)
-        self.u.x.array[:] = (self.u_n.x.array + dt * self.v_n.x.array
-                             + (0.5 - self.beta) * dt * dt * self.a_n.x.array)
+        self.u.x.array[:] = predictor(self.u_n.x.array, self.v_n.x.array, self.a_n.x.array, dt, self.beta)
         self.set_time(t + (1.0 - self.af) * dt)
 
     def solve(self, t, dt):
@@ -153,10 +174,9 @@ class GeneralizedAlpha(Stepper):
         """Newmark update of v and a at t_{n+1} (dof-wise, exact for Lagrange elements). ``u_alpha_out`` keeps the
         step's alpha-level displacement, where forces balance."""
         u, un, vn, an = self.u.x.array, self.u_n.x.array, self.v_n.x.array, self.a_n.x.array
-        b, g = self.beta, self.gamma
-        a_new = (u - un - dt * vn) / (b * dt * dt) - (1.0 / (2.0 * b) - 1.0) * an
-        v_new = vn + dt * ((1.0 - g) * an + g * a_new)
-        self.u_alpha_out.x.array[:] = (1.0 - self.af) * u + self.af * un
+        a_new = acceleration(u, un, vn, an, dt, self.beta)
+        v_new = velocity(vn, an, a_new, dt, self.gamma)
+        self.u_alpha_out.x.array[:] = alpha_level(u, un, self.af)
         if self._damp_form is not None:
             self.v_mid.x.array[:] = 0.5 * (vn + v_new)
             self.damping_dissipation += dt * assemble_scalar(self._damp_form)
