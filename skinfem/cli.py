@@ -68,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
 def _main(args) -> int:
     from .output import OutputError
     from .preflight import preflight
-    from .scene import SceneError, load_scene
+    from .scene import SceneError, load_run_scene, load_scene
 
     resume = getattr(args, "resume", None)
     try:
@@ -80,7 +80,7 @@ def _main(args) -> int:
             if not scene_file.is_file():
                 raise SceneError(f"--resume {resume}: no scene.toml there (not a skinfem run's folder)")
             args.out = resume
-            scene = load_scene(scene_file)
+            scene = load_run_scene(scene_file)
         else:
             if args.command == "run" and not args.out:
                 raise SceneError("run needs --out DIR (or --resume DIR)")

@@ -962,6 +962,21 @@ def read_scene_file(path: str | Path) -> dict:
         raise SceneError(f"scene file {name} is not valid TOML: {err}") from None
 
 
+def load_run_scene(path: str | Path) -> Scene:
+    """The ``scene.toml`` a run wrote into its folder (to resume it). One written before the motion became a tagged
+    union (2026-12-21) lists both drives' fields, every default filled in: the other drive's fields are dropped where
+    they hold their defaults (the run never read them); any other value is refused as in a scene file."""
+    data = read_scene_file(path)
+    motion = data.get("motion")
+    field, models = _UNIONS["motion"]
+    if isinstance(motion, dict) and (own := models.get(motion.get(field, "velocity"))) is not None:
+        for model in models.values():
+            for name, f in model.model_fields.items():
+                if name not in own.model_fields and name in motion and motion[name] == f.default:
+                    del motion[name]
+    return scene_from_dict(data)
+
+
 def load_scene(path: str | Path | None = None, overrides: list[str] | None = None) -> Scene:
     """Read and validate a scene TOML file (None: the defaults), applying ``section.key=value`` overrides."""
     data: dict = read_scene_file(path) if path is not None else {}

@@ -194,3 +194,19 @@ def test_published_multi_term_ogden_laws_are_accepted():
     assert s.skin.layers[0].shear_modulus == pytest.approx(0.4225)
     with pytest.raises(SceneError, match="not Drucker-stable"):  # the same law with its small term's sign flipped
         scene_from_dict({"skin": {"layers": [{**layer, "mu_MPa": [mu[0], mu[1], -0.3]}]}})
+
+
+def test_a_run_folder_written_before_the_drive_union_resumes(tmp_path):
+    """A run's scene.toml from before the motion was a tagged union lists the other drive's fields with their
+    defaults: they are dropped when the run is resumed; a value the old run ignored but a user had set is refused."""
+    from skinfem.scene import load_run_scene
+
+    old = load_scene(None).to_toml().replace(
+        "[motion]\n", "[motion]\nneedle_mass_mg = 1.0\nimpact_velocity_mm_per_s = 1000.0\ndrive_force_N = 0.0\n")
+    (tmp_path / "scene.toml").write_text(old)
+    with pytest.raises(SceneError, match="a field of drive = 'impact'"):
+        load_scene(tmp_path / "scene.toml")  # as a scene file: refused
+    assert load_run_scene(tmp_path / "scene.toml") == load_scene(None)
+    (tmp_path / "scene.toml").write_text(old.replace("needle_mass_mg = 1.0", "needle_mass_mg = 5.0"))
+    with pytest.raises(SceneError, match="motion.needle_mass_mg = 5.0: a field of drive = 'impact'"):
+        load_run_scene(tmp_path / "scene.toml")
