@@ -85,9 +85,9 @@ def markdown() -> str:
              "section's text states.", ""]
     for table, model in SECTIONS:
         title = table if table.startswith("[[") else (f"[{table}]" if table else "top level")
-        tag = model.model_fields.get("drive")
-        if tag is not None:  # a member of a tagged union: the table it is, told by its tag
-            title += f'` with `drive = "{typing.get_args(tag.annotation)[0]}"'
+        if table in schema.UNIONS:  # a member of a tagged union: the table it is, told by its tag
+            tag = schema.UNIONS[table][0]
+            title += f'` with `{tag} = "{typing.get_args(model.model_fields[tag].annotation)[0]}"'
         lines += [f"## `{title}`", "", _doc(model), "", "| key | type | default | allowed | meaning |",
                   "|---|---|---|---|---|"]
         for name, field in model.model_fields.items():

@@ -51,15 +51,22 @@ class Section:
     layer: np.ndarray
 
 
+def _positions(u1) -> np.ndarray:
+    """(n, 3) current positions (mm) of this rank's nodes (ghosts included) of the P1 displacement ``u1``."""
+    V = u1.function_space
+    gdim = V.mesh.geometry.dim
+    x = V.tabulate_dof_coordinates()
+    x[:, :gdim] += u1.x.array.reshape(-1, gdim)
+    return x
+
+
 def owned_cells(u1, vm_cells: np.ndarray) -> Cells:
     """This rank's cells (owned, not ghosts) with the P1 displacement ``u1`` added to their points."""
     V = u1.function_space
-    msh = V.mesh
-    gdim, tdim = msh.geometry.dim, msh.topology.dim
-    ncell = msh.topology.index_map(tdim).size_local
-    x = np.zeros((V.dofmap.index_map.size_local + V.dofmap.index_map.num_ghosts, 3))
-    x[:, :gdim] = V.tabulate_dof_coordinates()[:, :gdim] + u1.x.array.reshape(-1, gdim)
-    return Cells(x, np.asarray(V.dofmap.list[:ncell]), 10 if tdim == 3 else 5, np.asarray(vm_cells[:ncell]))
+    tdim = V.mesh.topology.dim
+    ncell = V.mesh.topology.index_map(tdim).size_local
+    return Cells(_positions(u1), np.asarray(V.dofmap.list[:ncell]), 10 if tdim == 3 else 5,
+                 np.asarray(vm_cells[:ncell]))
 
 
 def section(u1, vm_cells: np.ndarray, layer_of_cell: np.ndarray, alive: np.ndarray | None = None,
@@ -70,7 +77,7 @@ def section(u1, vm_cells: np.ndarray, layer_of_cell: np.ndarray, alive: np.ndarr
     V = u1.function_space
     msh = V.mesh
     gdim, tdim = msh.geometry.dim, msh.topology.dim
-    x = V.tabulate_dof_coordinates()[:, :gdim] + u1.x.array.reshape(-1, gdim)
+    x = _positions(u1)
     ncell = msh.topology.index_map(tdim).size_local
     if gdim == 2:
         tris, cells = np.asarray(V.dofmap.list[:ncell]), np.arange(ncell)
@@ -128,14 +135,14 @@ def deformed_png(cells: Cells, path: Path, title: str, window=None, outline=None
         grid = pyvista.UnstructuredGrid(topo, np.full(len(cells.cells), cells.vtk_type, dtype=np.uint8),
                                         cells.points)
         grid.cell_data["von Mises (MPa)"] = cells.vm
-        warped = grid
+        shown = grid
         gdim = 3 if cells.vtk_type == 10 else 2
         for normal in mirrors:  # the whole skin from the modelled part
-            warped = warped.merge(warped.reflect(normal, point=(0.0, 0.0, 0.0)))
+            shown = shown.merge(shown.reflect(normal, point=(0.0, 0.0, 0.0)))
         if gdim == 2 and window is not None:
-            warped = warped.clip_box([-1.0, window[0], window[1], 1.0, -1.0, 1.0], invert=False)
+            shown = shown.clip_box([-1.0, window[0], window[1], 1.0, -1.0, 1.0], invert=False)
         pl = pyvista.Plotter(off_screen=True, window_size=(900, 700))
-        pl.add_mesh(warped, scalars="von Mises (MPa)", cmap="viridis", show_edges=True, edge_color="gray",
+        pl.add_mesh(shown, scalars="von Mises (MPa)", cmap="viridis", show_edges=True, edge_color="gray",
                     line_width=0.3, scalar_bar_args={"title": "von Mises (MPa)"})
         if outline is not None:
             pts = np.c_[outline, np.full(len(outline), 1e-6)]

@@ -807,14 +807,14 @@ _BOUND_WORDS = {"gt": "greater than", "ge": "greater than or equal to", "lt": "l
 
 
 #: The tagged unions of the scene: section -> (its tag field, the model of each tag).
-_UNIONS: dict[str, tuple[str, dict[str, type[BaseModel]]]] = {
+UNIONS: dict[str, tuple[str, dict[str, type[BaseModel]]]] = {
     "motion": ("drive", {"velocity": PrescribedMotion, "impact": ImpactMotion})}
 
 
 def _untag(e: Any) -> tuple[list, str | None]:
     """An error's location without the tag pydantic puts after a union's section, and that tag."""
     loc = list(e["loc"])
-    if loc and loc[0] in _UNIONS and len(loc) > 1 and loc[1] in _UNIONS[loc[0]][1]:
+    if loc and loc[0] in UNIONS and len(loc) > 1 and loc[1] in UNIONS[loc[0]][1]:
         return [loc[0], *loc[2:]], str(loc[1])
     return loc, None
 
@@ -824,12 +824,12 @@ def _format_errors(err: ValidationError) -> str:
     for e in err.errors():
         where, tag = _untag(e)
         if e["type"] == "invalid_drive":  # the tag itself: name its field
-            field = _UNIONS[where[0]][0]
+            field = UNIONS[where[0]][0]
             value = e["input"].get(field) if isinstance(e["input"], dict) else e["input"]
             lines.append(f"  {where[0]}.{field} = {value!r}: {e['msg']}")
             continue
         if e["type"] == "extra_forbidden" and tag is not None and len(where) == 2:
-            field, models = _UNIONS[where[0]]
+            field, models = UNIONS[where[0]]
             other = [t for t, m in models.items() if t != tag and where[1] in m.model_fields]
             if other:
                 lines.append(f"  {where[0]}.{where[1]} = {e['input']!r}: a field of {field} = {other[0]!r}, not of "
@@ -968,7 +968,7 @@ def load_run_scene(path: str | Path) -> Scene:
     they hold their defaults (the run never read them); any other value is refused as in a scene file."""
     data = read_scene_file(path)
     motion = data.get("motion")
-    field, models = _UNIONS["motion"]
+    field, models = UNIONS["motion"]
     if isinstance(motion, dict) and (own := models.get(motion.get(field, "velocity"))) is not None:
         for model in models.values():
             for name, f in model.model_fields.items():

@@ -319,8 +319,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
                 fields.close()
             except RuntimeError:
                 pass
-        for s in {id(s): s for s in (stepper, steppers.skin)}.values():
-            s.close()
+        stepper.close()  # the run's stepper owns every solver (the hybrid's and the impact's their skin's too)
     rows = history.rows
     found = puncture_events.detect(rows, scene.skin.layers[0].thickness_mm, edge, names[0], layer_bottoms)
     if problem.fracture and found:  # events.csv and the summary are for runs that can puncture
