@@ -9,6 +9,11 @@ mu) the multigrid path needs hundreds of Krylov iterations and does not overtake
 measured (``benchmarks/scaling.py solvers``, docs/benchmarks.md), so memory alone decides: the factorisation's is
 :mod:`skinfem.cost`'s estimate, against the memory the machine has free. The choice and its reason are logged and
 written to ``analysis.txt``.
+
+MUMPS' LU (friction) reads the Jacobian in PETSc's block storage (BAIJ, one block per pair of nodes): dolfinx
+inserts the element matrices into it in about half the time of the scalar AIJ storage and PETSc multiplies by it
+in about a third, for the same factors (measured: docs/benchmarks.md). MUMPS' Cholesky takes no BAIJ matrix, so
+the symmetric Jacobians stay in AIJ, as does any solver a scene names itself.
 """
 
 from __future__ import annotations
@@ -46,11 +51,13 @@ class LinearSolver:
     reason: str
     options: dict = field(default_factory=dict)
     reuse: bool = False  # the factorisation (or multigrid hierarchy) kept across Newton iterations
+    matrix_type: str = "aij"  # PETSc's storage of the Jacobian (``dolfinx.fem.petsc.create_matrix``)
 
     def describe(self) -> str:
+        blocks = ", the Jacobian stored in blocks of a node's components (BAIJ)" if self.matrix_type == "baij" else ""
         kept = ("\n  the factorisation is kept as GMRES's preconditioner across Newton iterations (refactorised when "
                 "a solve needs more than solver.refactor_krylov iterations)" if self.reuse else "")
-        return f"linear solver: {self.name}: {self.reason}{kept}\n"
+        return f"linear solver: {self.name}: {self.reason}{blocks}{kept}\n"
 
 
 def free_memory_GB() -> float | None:
@@ -84,6 +91,13 @@ def choose(requested: str, dofs: int, gdim: int, symmetric: bool, scene_options:
 
 def _choose(requested: str, dofs: int, gdim: int, symmetric: bool, scene_options: dict,
             free_GB: float | None, disk_GB: float | None) -> LinearSolver:
+    solver = _choose_solver(requested, dofs, gdim, symmetric, scene_options, free_GB, disk_GB)
+    lu = solver.options.get("pc_type") == "lu" and solver.name.startswith("MUMPS")
+    return replace(solver, matrix_type="baij") if lu else solver
+
+
+def _choose_solver(requested: str, dofs: int, gdim: int, symmetric: bool, scene_options: dict,
+                   free_GB: float | None, disk_GB: float | None) -> LinearSolver:
     direct, direct_options = f"MUMPS {'Cholesky' if symmetric else 'LU'}", ({} if symmetric else {"pc_type": "lu"})
     if "ksp_type" in scene_options or "pc_type" in scene_options:
         return LinearSolver("the scene's PETSc options", "solver.petsc_options names the Krylov method or the "

@@ -123,10 +123,11 @@ class NonlinearSolver:
 
     def __init__(self, F, J, u: dolfinx.fem.Function, bcs, options: dict | None = None,
                  rtol: float = 1e-9, atol: float = 1e-10, max_it: int = 25, prefix: str | None = None,
-                 form_options: dict | None = None, refactor_krylov: int | None = None):
+                 form_options: dict | None = None, refactor_krylov: int | None = None, matrix_type: str = "aij"):
         """``refactor_krylov``: None factorises every Jacobian (a direct solve); a number keeps the last
         factorisation as GMRES's preconditioner until a linear solve needs more Krylov iterations than that (or
-        fails, or a Newton solve fails), and factorises the next Jacobian then."""
+        fails, or a Newton solve fails), and factorises the next Jacobian then. ``matrix_type``: PETSc's storage
+        of the Jacobian ('aij', or 'baij' for a factorisation that reads blocks: :mod:`skinfem.linear`)."""
         fo = form_options or {}
         self.refactor_krylov = refactor_krylov
         self._refactor = False  # the next Jacobian is factorised
@@ -135,7 +136,7 @@ class NonlinearSolver:
         self.F = dolfinx.fem.form(F, jit_options=fo.get("jit"))
         self.J = dolfinx.fem.form(J, jit_options=fo.get("jit"))
         self.b = dolfinx.fem.petsc.create_vector(self.F)
-        self.A = dolfinx.fem.petsc.create_matrix(self.J)
+        self.A = dolfinx.fem.petsc.create_matrix(self.J, matrix_type)
         self.x = u.x.petsc_vec.copy()
         comm = u.function_space.mesh.comm
         self.snes = PETSc.SNES().create(comm)

@@ -1,9 +1,11 @@
 """The linear solver inside Newton (skinfem.linear): the automatic choice follows its stated rules (memory, the scene's
 own PETSc options), and the iterative path (GMRES + GAMG) gives the direct path's forces on a small
-3D quarter indentation (to the Newton tolerance), with the choice and its reason in analysis.txt."""
+3D quarter indentation (to the Newton tolerance), with the choice and its reason in analysis.txt; the LU path's
+block storage gives the scalar storage's run."""
 
 from __future__ import annotations
 
+import dolfinx.fem.petsc
 import pytest
 
 from skinfem import linear
@@ -28,8 +30,13 @@ def test_choice_rules():
         tight = linear.choose("auto", 1000, 3, True, {}, free_GB=free, disk_GB=disk)
         assert tight.name == "GMRES + GAMG" and "GB" in tight.reason
     assert linear.free_disk_GB() > 0.0
-    # friction: the non-symmetric variants
+    # friction: the non-symmetric variants, LU reading the Jacobian in blocks (Cholesky cannot)
     assert linear.choose("direct", 1000, 3, False, {}).options == {"pc_type": "lu"}
+    assert linear.choose("direct", 1000, 3, False, {}).matrix_type == "baij"
+    assert linear.choose("auto", 1000, 2, False, {}, free_GB=1.9 * need, disk_GB=1e3).matrix_type == "baij"
+    assert linear.choose("direct", 1000, 3, True, {}).matrix_type == "aij"
+    assert linear.choose("iterative", 1000, 3, False, {}).matrix_type == "aij"
+    assert linear.choose("auto", 1000, 3, False, {"pc_type": "lu"}).matrix_type == "aij"
     # the factorisation is kept across Newton iterations in 3D from REUSE_FROM_DOFS_3D, or when asked
     n = linear.REUSE_FROM_DOFS_3D
     assert linear.choose("auto", n, 3, True, {}, free_GB=1e3, factorisation="auto").reuse
@@ -68,3 +75,34 @@ def test_iterative_and_reused_equal_direct(tmp_path):
         assert len(direct.rows) == len(runs[how].rows) > 2
         for a, b in zip(direct.rows, runs[how].rows):
             assert b["reaction_force_N"] == pytest.approx(a["reaction_force_N"], rel=1e-6, abs=1e-12)
+
+
+def test_block_storage_gives_the_same_friction_run(tmp_path, monkeypatch):
+    """With friction MUMPS' LU reads the Jacobian in blocks (BAIJ); the same LU on the scalar storage (AIJ, as for a
+    solver the scene names itself) gives the same history, in 2D and 3D."""
+    made = []  # the storage of every matrix the runs create
+    create = dolfinx.fem.petsc.create_matrix
+
+    def spy(a, mat_type=None):
+        A = create(a, mat_type)
+        made.append(A.getType())
+        return A
+
+    monkeypatch.setattr(dolfinx.fem.petsc, "create_matrix", spy)
+    cases = {"quarter": QUARTER, "plane strain": [*QUARTER[1:], 'skin.model="plane-strain"']}
+    for model, sets in cases.items():
+        sets = [*sets, "contact.friction_coefficient=0.3", 'solver.factorisation="every-iteration"']
+        own = {"pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
+        named = ", ".join(f'{k} = "{v}"' for k, v in own.items())
+        runs = {}
+        for how, extra in (("blocks", []), ("scalar", [f"solver.petsc_options={{{named}}}"])):
+            made.clear()
+            runs[how] = run(load_scene(None, sets + extra), tmp_path / f"{model}-{how}", log=lambda m: None)
+            assert made and set(made) == ({"seqbaij"} if how == "blocks" else {"seqaij"}), (model, how, made)
+        assert "(BAIJ)" in (tmp_path / f"{model}-blocks" / "analysis.txt").read_text()
+        assert "BAIJ" not in (tmp_path / f"{model}-scalar" / "analysis.txt").read_text()
+        a, b = runs["blocks"], runs["scalar"]
+        assert a.newton == b.newton and len(a.rows) == len(b.rows) > 2
+        assert max(abs(r["friction_force_N"]) for r in a.rows) > 0  # friction acted: the Jacobian is not symmetric
+        for x, y in zip(a.rows, b.rows):
+            assert x["reaction_force_N"] == pytest.approx(y["reaction_force_N"], rel=1e-9, abs=1e-14), model
