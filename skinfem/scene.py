@@ -621,6 +621,9 @@ class Solver(_Strict):
     """A failed step retries at once with the step that crossed the last snap, instead of halving down to it."""
     max_iterations: int = Field(default=25, ge=2, le=500)
     """Newton iterations per solve."""
+    stall_iterations: int = Field(default=0, ge=0, le=500)
+    """A Newton solve whose residual norm has not halved over this many iterations is given up and its step cut
+    back (0: off; each failed solve then runs to max_iterations)."""
     rtol: float = Field(default=1e-9, gt=0.0, lt=1.0)
     """Relative tolerance on the residual norm."""
     atol: float = Field(default=1e-10, gt=0.0, le=1.0)
@@ -783,6 +786,9 @@ class Scene(_Strict):
             raise ValueError(f"output.interval_s = {self.output.interval_s} asks for "
                              f"{motion.end_time / self.output.interval_s:.3g} field outputs over the run's "
                              f"{motion.end_time:.4g} s; allowed at most {MAX_OUTPUTS}")
+        if 0 < self.solver.stall_iterations >= self.solver.max_iterations:
+            raise ValueError(f"solver.stall_iterations = {self.solver.stall_iterations} must be < "
+                             f"solver.max_iterations = {self.solver.max_iterations} to act (0: off)")
         if self.solver.dt_max_s is not None and self.solver.dt_min_s >= self.solver.dt_max_s:
             raise ValueError(f"solver.dt_min_s = {self.solver.dt_min_s} must be < dt_max_s = {self.solver.dt_max_s}")
         return self

@@ -138,7 +138,7 @@ def _steppers(scene, problem, analysis: str, linear_solver: linear.LinearSolver,
     options = {**linear_solver.options, **sv.petsc_options}  # with friction the choice is LU or GMRES
     kw = dict(solver_options=options, rtol=sv.rtol, atol=sv.atol, max_it=sv.max_iterations,
               refactor_krylov=sv.refactor_krylov if linear_solver.reuse else None,
-              matrix_type=linear_solver.matrix_type,
+              matrix_type=linear_solver.matrix_type, stall_iterations=sv.stall_iterations,
               work=problem.work, history=problem.update_history)
     if analysis in ("quasi-static", "hybrid"):
         static = QuasiStatic(problem.u, problem.energy, problem.bcs, problem.set_time, load=motion.travel, **kw)

@@ -123,11 +123,14 @@ class NonlinearSolver:
 
     def __init__(self, F, J, u: dolfinx.fem.Function, bcs, options: dict | None = None,
                  rtol: float = 1e-9, atol: float = 1e-10, max_it: int = 25, prefix: str | None = None,
-                 form_options: dict | None = None, refactor_krylov: int | None = None, matrix_type: str = "aij"):
+                 form_options: dict | None = None, refactor_krylov: int | None = None, matrix_type: str = "aij",
+                 stall_iterations: int = 0):
         """``refactor_krylov``: None factorises every Jacobian (a direct solve); a number keeps the last
         factorisation as GMRES's preconditioner until a linear solve needs more Krylov iterations than that (or
         fails, or a Newton solve fails), and factorises the next Jacobian then. ``matrix_type``: PETSc's storage
-        of the Jacobian ('aij', or 'baij' for a factorisation that reads blocks: :mod:`skinfem.linear`)."""
+        of the Jacobian ('aij', or 'baij' for a factorisation that reads blocks: :mod:`skinfem.linear`).
+        ``stall_iterations``: a solve whose residual norm has not halved over that many iterations is given up as
+        failed (0: only the budget ``max_it`` ends one)."""
         fo = form_options or {}
         self.refactor_krylov = refactor_krylov
         self._refactor = False  # the next Jacobian is factorised
@@ -150,6 +153,10 @@ class NonlinearSolver:
         if merged.get("pc_type") == "gamg":
             self.A.setNearNullSpace(rigid_body_modes(u.function_space, self.b))
         self.snes.setConvergenceHistory(reset=True)
+        self.stall_iterations = stall_iterations
+        self._stalled = False
+        if stall_iterations:
+            self.snes.setConvergenceTest(self._converged)
         self.snes.setFunction(self._residual, self.b)
         self.snes.setJacobian(self._jacobian, self.A)
         self.snes.setFromOptions()
@@ -174,6 +181,29 @@ class NonlinearSolver:
             bad = True
         if bad or self._fault is not None:
             snes_set_function_domain_error(snes)
+
+    def _converged(self, snes, it, norms):
+        """PETSc's default test (the residual norm below atol, or below rtol times the first; NaN; growth past
+        the divergence tolerance), and the stall: |F| above half its value ``stall_iterations`` iterations before."""
+        fnorm = norms[2]
+        history = snes.getConvergenceHistory()[0]  # |F| of the iterations before this one
+        first = history[0] if it else fnorm
+        rtol, atol = snes.getTolerances()[:2]
+        reason = PETSc.SNES.ConvergedReason
+        if not np.isfinite(fnorm):
+            return reason.DIVERGED_FNORM_NAN
+        if fnorm < atol:
+            return reason.CONVERGED_FNORM_ABS
+        if it and fnorm <= rtol * first:
+            return reason.CONVERGED_FNORM_RELATIVE
+        divtol = snes.getDivergenceTolerance()
+        if it and divtol > 0 and fnorm > divtol * first:
+            return reason.DIVERGED_DTOL
+        k = self.stall_iterations
+        if it >= k and fnorm > 0.5 * history[it - k]:
+            self._stalled = True
+            return reason.DIVERGED_DTOL
+        return reason.ITERATING
 
     def assemble_residual(self, x, b) -> bool:
         """b = F(x) with the Dirichlet rows x - g; True (on every rank) if F is not finite somewhere."""
@@ -251,6 +281,7 @@ class NonlinearSolver:
         dolfinx.fem.petsc.set_bc(self.u.x.petsc_vec, self.bcs)
         self.u.x.petsc_vec.copy(self.x)
         self._fault = None
+        self._stalled = False
         self.snes.solve(None, self.x)
         fault, self._fault = self._fault, None
         if fault is not None and not isinstance(fault, ArithmeticError):
@@ -260,7 +291,7 @@ class NonlinearSolver:
         res = self.snes.getFunctionNorm()
         self.x.copy(self.u.x.petsc_vec)
         self.u.x.scatter_forward()
-        name = _REASONS.get(reason, str(reason))
+        name = "DIVERGED_STALL" if self._stalled else _REASONS.get(reason, str(reason))
         if reason <= 0 or not np.isfinite(res):
             history = tuple(float(r) for r in self.snes.getConvergenceHistory()[0])
             raise SolverError(name, its, res, self._worst(), history, self.snes.getLinearSolveIterations())

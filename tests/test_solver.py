@@ -78,6 +78,34 @@ def test_iteration_budget_gives_typed_error():
     assert f"{h[0]:.2e}" in err.value.path()
 
 
+def test_a_stalled_solve_is_given_up_and_a_converging_one_is_not_changed():
+    """With ``stall_iterations`` a solve whose |F| has stopped falling (here: at roundoff, the tolerances out of
+    reach) ends as failed that many iterations after it stopped, not at the budget; a solve that converges takes
+    exactly the iterates it takes without the rule (the rule replaces PETSc's own test, tolerances included)."""
+    state = lambda x: np.vstack([0.3 * x[0] ** 2, 0.1 * x[1] * x[0]])  # noqa: E731
+    out = {}
+    for stall in (0, 3):
+        u, R, J, bcs = _block(state)
+        s = NonlinearSolver(R, J, u, bcs, {"snes_linesearch_type": "l2"}, rtol=1e-300, atol=1e-300, max_it=25,
+                            stall_iterations=stall)  # l2: backtracking would stop at roundoff
+        with pytest.raises(SolverError) as err:
+            s.solve()
+        out[stall] = err.value
+    assert out[0].reason == "DIVERGED_MAX_IT" and out[0].iterations == 25
+    h = np.array(out[3].history)
+    assert out[3].reason == "DIVERGED_STALL" and 3 <= out[3].iterations < 20
+    k = out[3].iterations
+    assert h[k] > 0.5 * h[k - 3] and all(h[i] <= 0.5 * h[i - 3] for i in range(3, k))  # the first stall ends it
+    assert h[k] < 1e-10 * h[0]  # converged as far as roundoff lets it first
+    for tol in (dict(rtol=1e-9, atol=1e-14), dict(rtol=1e-30, atol=1e-10)):  # the relative, the absolute test
+        runs = []
+        for stall in (0, 8):  # backtracking creeps for 5 iterations here (|F| 3.0 -> 1.6) before it converges
+            u, R, J, bcs = _block(state)
+            stats = NonlinearSolver(R, J, u, bcs, stall_iterations=stall, **tol).solve()
+            runs.append((stats.newton, stats.reason, u.x.array.copy()))
+        assert runs[0][:2] == runs[1][:2] and runs[0][0] > 1 and np.array_equal(runs[0][2], runs[1][2])
+
+
 def test_failure_names_where_the_residual_is_largest():
     """A block pulled by a load concentrated at the corner (1, 1): Newton given one iteration fails, and the node it
     names is that corner (mm; the message in um), where the load acts."""
