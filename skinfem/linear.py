@@ -91,19 +91,13 @@ def choose(requested: str, dofs: int, gdim: int, symmetric: bool, scene_options:
 
 def _choose(requested: str, dofs: int, gdim: int, symmetric: bool, scene_options: dict,
             free_GB: float | None, disk_GB: float | None) -> LinearSolver:
-    solver = _choose_solver(requested, dofs, gdim, symmetric, scene_options, free_GB, disk_GB)
-    lu = solver.options.get("pc_type") == "lu" and solver.name.startswith("MUMPS")
-    return replace(solver, matrix_type="baij") if lu else solver
-
-
-def _choose_solver(requested: str, dofs: int, gdim: int, symmetric: bool, scene_options: dict,
-                   free_GB: float | None, disk_GB: float | None) -> LinearSolver:
     direct, direct_options = f"MUMPS {'Cholesky' if symmetric else 'LU'}", ({} if symmetric else {"pc_type": "lu"})
+    storage = "aij" if symmetric else "baij"  # the factorisation's: LU reads blocks, Cholesky does not
     if "ksp_type" in scene_options or "pc_type" in scene_options:
         return LinearSolver("the scene's PETSc options", "solver.petsc_options names the Krylov method or the "
                             "preconditioner", direct_options)
     if requested == "direct":
-        return LinearSolver(direct, "requested by the scene", direct_options)
+        return LinearSolver(direct, "requested by the scene", direct_options, matrix_type=storage)
     if requested == "iterative":
         return LinearSolver(ITERATIVE, "requested by the scene", iterative_options())
     memory = FACTOR_BYTES_PER_DOF[gdim] * dofs / 1e9
@@ -115,9 +109,10 @@ def _choose_solver(requested: str, dofs: int, gdim: int, symmetric: bool, scene_
         if OUT_OF_CORE_SHARE * memory <= MEMORY_SHARE * free and memory <= MEMORY_SHARE * disk:
             return LinearSolver(f"{direct}, out of core", f"chosen automatically: {too_big}; out of core about "
                                 f"{OUT_OF_CORE_SHARE * memory:.3g} GB, its factors on disk ({disk:.3g} GB free)",
-                                {**direct_options, "mat_mumps_icntl_22": 1})
+                                {**direct_options, "mat_mumps_icntl_22": 1}, matrix_type=storage)
         return LinearSolver(ITERATIVE, f"chosen automatically: {too_big}, and out of core "
                             f"{OUT_OF_CORE_SHARE * memory:.3g} GB with {disk:.3g} GB of disk free",
                             iterative_options())
     return LinearSolver(direct, f"chosen automatically: {dofs} DOFs, a factorisation of about {memory:.3g} GB"
-                        + (f" of the {free:.3g} GB free" if free is not None else ""), direct_options)
+                        + (f" of the {free:.3g} GB free" if free is not None else ""), direct_options,
+                        matrix_type=storage)

@@ -186,7 +186,7 @@ class NonlinearSolver:
         """PETSc's default test (the residual norm below atol, or below rtol times the first; NaN; growth past
         the divergence tolerance), and the stall: |F| above half its value ``stall_iterations`` iterations before."""
         fnorm = norms[2]
-        history = snes.getConvergenceHistory()[0]  # |F| of the iterations before this one
+        history = snes.getConvergenceHistory()[0]  # |F| of this solve's iterations, this one last
         first = history[0] if it else fnorm
         rtol, atol = snes.getTolerances()[:2]
         reason = PETSc.SNES.ConvergedReason
