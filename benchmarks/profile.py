@@ -64,19 +64,32 @@ def _event_count(names: list[str]) -> int:
     return MPI.COMM_WORLD.allreduce(sum(int(PETSc.Log.Event(e).getPerfInfo()["count"]) for e in names), op=MPI.MAX)
 
 
-def profile(path: str, depth: float, overrides: list[str]) -> dict:
+#: The numeric factorisations (one per factorised Jacobian)
+NUMERIC = ["MatCholFctrNum", "MatLUFactorNum"]
+
+
+def _measured(go):
+    """Run ``go()`` (a run, returning its result and wall time) under the event log: the result, its wall and
+    the split of that wall into the EVENTS columns and the rest, and the numeric factorisations it made."""
     before = {k: sum(_event_time(e) for e in names) for k, names in EVENTS.items()}
-    numeric = ["MatCholFctrNum", "MatLUFactorNum"]
-    factorised = _event_count(numeric)
-    scene = load_scene(Path(path), [f"motion.final_depth_mm={depth}", *COMMON, *overrides])
-    r = run(scene, None, log=lambda m: None)
+    factorised = _event_count(NUMERIC)
+    r, wall = go()
     split = {k: sum(_event_time(e) for e in names) - before[k] for k, names in EVENTS.items()}
     # the material points are evaluated inside the residual assembly (and after the step, for the reports)
     split["residual"] = max(split["residual"] - split["material points"], 0.0)
-    split["rest"] = r.wall - sum(split.values())
-    return dict(dofs=r.dofs, steps=r.steps, newton=r.newton, krylov=r.krylov, wall=r.wall,
-                factorisations=_event_count(numeric) - factorised,
-                force=max(x["reaction_force_N"] for x in r.rows), split=split)
+    split["rest"] = wall - sum(split.values())
+    return r, wall, split, _event_count(NUMERIC) - factorised
+
+
+def profile(path: str, depth: float, overrides: list[str]) -> dict:
+    scene = load_scene(Path(path), [f"motion.final_depth_mm={depth}", *COMMON, *overrides])
+
+    def go():
+        r = run(scene, None, log=lambda m: None)
+        return r, r.wall
+    r, wall, split, factorisations = _measured(go)
+    return dict(dofs=r.dofs, steps=r.steps, newton=r.newton, krylov=r.krylov, wall=wall,
+                factorisations=factorisations, force=max(x["reaction_force_N"] for x in r.rows), split=split)
 
 
 def _limited(steps: int):
@@ -105,26 +118,24 @@ def profile_resumed(folder: Path, steps: int, options: dict) -> dict:
     comm.barrier()
     scene = load_run_scene(copy / "scene.toml")
     solver = scene.solver.model_copy(update={"petsc_options": {**scene.solver.petsc_options, **options}})
+    resumed = scene.model_copy(update={"solver": solver})
+
+    def go():
+        start = time.perf_counter()
+        r = run(resumed, copy, resume=True, log=lambda m: None)
+        return r, comm.allreduce(time.perf_counter() - start, op=MPI.MAX)  # with the set-up: mesh, forms, checkpoint
     whole = stepping.Stepper.run
     stepping.Stepper.run = _limited(steps)  # type: ignore[method-assign]
     try:
-        before = {k: sum(_event_time(e) for e in names) for k, names in EVENTS.items()}
-        factorised = _event_count(["MatCholFctrNum", "MatLUFactorNum"])
-        start = time.perf_counter()
-        r = run(scene.model_copy(update={"solver": solver}), copy, resume=True, log=lambda m: None)
-        wall = comm.allreduce(time.perf_counter() - start, op=MPI.MAX)
+        r, wall, split, factorisations = _measured(go)
     finally:
         stepping.Stepper.run = whole  # type: ignore[method-assign]
         comm.barrier()
         if comm.rank == 0:
             shutil.rmtree(tmp)
-    split = {k: sum(_event_time(e) for e in names) - before[k] for k, names in EVENTS.items()}
-    split["residual"] = max(split["residual"] - split["material points"], 0.0)
-    split["rest"] = wall - sum(split.values())  # with the resumed run's set-up (mesh, forms, checkpoint)
     new = r.rows[-steps:]  # the history holds the run's earlier steps too
     return dict(dofs=r.dofs, steps=len(new), newton=sum(int(x["newton_iterations"]) for x in new),
-                krylov=sum(int(x["krylov_iterations"]) for x in new), wall=wall,
-                factorisations=_event_count(["MatCholFctrNum", "MatLUFactorNum"]) - factorised,
+                krylov=sum(int(x["krylov_iterations"]) for x in new), wall=wall, factorisations=factorisations,
                 force=r.rows[-1]["reaction_force_N"], split=split)
 
 
