@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import csv
 from pathlib import Path
-from typing import Any
 
 import dolfinx
 import numpy as np
@@ -117,8 +116,8 @@ class Fields:
                     old.unlink()
         self.comm.barrier()
         self.count = start
-        self._mesh_grid: Any = None
-        self._series: dict[str, list] = {}
+        self._mesh_grid: str | None = None  # the mesh's grid, as the master's text
+        self._series: dict[str, list[str]] = {}  # each field's grids over time, as the master's text
         if self.comm.rank == 0:
             for n in range(1, start + 1):
                 self._gather(n)
@@ -171,7 +170,9 @@ class Fields:
             self._write_master()
 
     def _gather(self, n: int) -> None:
-        """Add output n's grids to the time series (rank 0), their data paths made relative to fields.xdmf."""
+        """Add output n's grids to the time series (rank 0), their data paths made relative to fields.xdmf. Each
+        grid is kept as the text it has in the master, so that writing the master serialises one output's grids,
+        not every output's again (the series grows with the run)."""
         import xml.etree.ElementTree as ET
 
         ET.register_namespace("xi", XINCLUDE)
@@ -183,28 +184,24 @@ class Fields:
         assert domain is not None, f"{self._step_path(n)} holds no Domain"
         for grid in domain.findall("Grid"):
             if grid.get("GridType") == "Uniform" and self._mesh_grid is None:
-                self._mesh_grid = grid
+                self._mesh_grid = _grid_text(grid, 2)
             elif grid.get("GridType") == "Collection":
-                self._series.setdefault(str(grid.get("Name")), []).extend(grid.findall("Grid"))
+                self._series.setdefault(str(grid.get("Name")), []).extend(_grid_text(g, 3)
+                                                                          for g in grid.findall("Grid"))
 
     def _write_master(self) -> None:
-        import xml.etree.ElementTree as ET
+        from xml.sax.saxutils import quoteattr
 
-        root = ET.Element("Xdmf", {"Version": "3.0"})
-        domain = ET.SubElement(root, "Domain")
-        domain.append(self._mesh_grid)
+        assert self._mesh_grid is not None, "no output gathered"
+        lines = ['<?xml version="1.0"?>', '<!DOCTYPE Xdmf SYSTEM "Xdmf.dtd" []>',
+                 f'<Xdmf xmlns:xi="{XINCLUDE}" Version="3.0">', "  <Domain>", self._mesh_grid]
         for name, grids in self._series.items():
-            series = ET.SubElement(domain, "Grid", {"Name": name, "GridType": "Collection",
-                                                    "CollectionType": "Temporal"})
-            series.extend(grids)
-        ET.indent(root)
-        text = ('<?xml version="1.0"?>\n<!DOCTYPE Xdmf SYSTEM "Xdmf.dtd" []>\n'
-                + ET.tostring(root, encoding="unicode").replace("<Xdmf Version", f'<Xdmf xmlns:xi="{XINCLUDE}" '
-                                                                "Version", 1) + "\n")
-        if 'xmlns:xi="' + XINCLUDE + '" xmlns:xi' in text:  # ElementTree declared it already
-            text = text.replace(f' xmlns:xi="{XINCLUDE}"', "", 1)
+            lines.append(f'    <Grid Name={quoteattr(name)} GridType="Collection" CollectionType="Temporal">')
+            lines.extend(grids)
+            lines.append("    </Grid>")
+        lines += ["  </Domain>", "</Xdmf>", ""]
         tmp = self.master.with_name(".fields.xdmf.tmp")
-        tmp.write_text(text)
+        tmp.write_text("\n".join(lines))
         tmp.replace(self.master)
 
     def close(self) -> None:
@@ -213,6 +210,17 @@ class Fields:
 
 #: The XInclude namespace of dolfinx's XDMF files.
 XINCLUDE = "https://www.w3.org/2001/XInclude"
+
+
+def _grid_text(grid, level: int) -> str:
+    """An XDMF grid element as text indented to ``level`` (two spaces a level), without the XInclude namespace's
+    declaration, which the master's root holds."""
+    import xml.etree.ElementTree as ET
+
+    ET.indent(grid, space="  ", level=level)
+    grid.tail = None
+    text = ET.tostring(grid, encoding="unicode").replace(f' xmlns:xi="{XINCLUDE}"', "", 1)
+    return "  " * level + text
 
 
 def force_depth_plot(rows: list[dict], path: Path, title: str) -> None:
