@@ -12,7 +12,7 @@ import dolfinx.fem.petsc
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from .material_points import refresh
+from .material_points import reduced, refresh
 
 
 class RankFault(RuntimeError):
@@ -39,6 +39,12 @@ def _agreed(comm: MPI.Comm, local):
         raise err
     rank, (name, text, arithmetic) = next((r, f) for r, f in enumerate(faults) if f is not None)
     raise (RankArithmeticFault if arithmetic else RankFault)(f"on rank {rank}: {name}: {text}")
+
+
+def compile_form(form, jit_options: dict | None = None) -> dolfinx.fem.Form:
+    """The UFL ``form`` compiled for skinfem's assemblies: without the material points' terms that vanish where
+    they are evaluated (:func:`skinfem.material_points.reduced`)."""
+    return dolfinx.fem.form(reduced(form), jit_options=jit_options)
 
 
 def assemble_scalar(form) -> float:

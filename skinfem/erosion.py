@@ -56,7 +56,7 @@ import numpy as np
 import ufl
 from mpi4py import MPI
 
-from .assembly import assemble_scalar, assemble_vector
+from .assembly import assemble_scalar, assemble_vector, compile_form
 
 #: A Griffith trial whose quadratic estimate of the release (the front's energy plus half the Newton decrement,
 #: when that is >= 0) is below this fraction of its cost is undone without solving. Measured on 89 unscreened trials
@@ -99,8 +99,8 @@ class CoreErosion:
         for tag, _, Wc in density:
             cells = cell_tags.find(tag)
             self.critical[cells[cells < n_local]] = Wc
-        self._energy = dolfinx.fem.form(sum(W * q * weight * dx(tag) for tag, W, _ in density))
-        self._volume = dolfinx.fem.form(q * weight * dx)
+        self._energy = compile_form(sum(W * q * weight * dx(tag) for tag, W, _ in density))
+        self._volume = compile_form(q * weight * dx)
         self._vec = dolfinx.fem.petsc.create_vector(self._energy)
         self.volume = self._assemble(self._volume)
         self.pending: np.ndarray = np.zeros(0, dtype=np.int32)  # this rank's cells to erode at the next apply()
@@ -376,7 +376,7 @@ class FrontSettling:
             erosion.update(u)
             return erosion.apply() > 0
         if self._potential is None:
-            self._potential = dolfinx.fem.form(self._potential_of(u))
+            self._potential = compile_form(self._potential_of(u))
         self._before = assemble_scalar(self._potential)
         if erosion.trial(u) == 0:
             return False

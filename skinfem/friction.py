@@ -20,7 +20,7 @@ from __future__ import annotations
 import dolfinx
 import ufl
 
-from .assembly import assemble_scalar
+from .assembly import assemble_scalar, compile_form
 from .contact import PenaltyContact
 
 
@@ -67,7 +67,7 @@ class CoulombFriction:
         if (key, id(w)) not in self._forms:
             density = {"force": self.needle_force_density(w),
                        "dissipation": ufl.dot(self._scaled_slip(w), self.slip(w)[0])}[key]
-            self._forms[key, id(w)] = (dolfinx.fem.form(self.surface(density)), w)  # w kept: its id stays its own
+            self._forms[key, id(w)] = (compile_form(self.surface(density)), w)  # w kept: its id stays its own
         return self._forms[key, id(w)][0]
 
     def force(self, w) -> float:

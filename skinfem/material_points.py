@@ -12,9 +12,10 @@ At F = F_q its value, gradient and Hessian are the exact ones, so energies, resi
 it are those of the symbolic path (to roundoff), provided F_q is the current F. That is kept true by
 :func:`refresh`, which every assembly in skinfem calls first (:mod:`skinfem.assembly`): a state that the form reads
 and whose inputs (the Functions and Constants of its deformation-gradient expression) changed since its last
-evaluation is evaluated again: W and P for any form, the tangent only for a Jacobian (a residual or energy reads A
-only through A : (F - F_q) = 0; the tangent is then taken from the stress's spectral decomposition). The volumetric
-energy stays symbolic (it is cheap).
+evaluation is evaluated again: W and P for any form, the tangent only for a Jacobian (the tangent is then taken
+from the stress's spectral decomposition). A residual or an energy is compiled without the terms that vanish at
+F = F_q (:func:`reduced`), so it reads neither A nor, for an energy, P. The volumetric energy stays symbolic (it is
+cheap).
 """
 
 from __future__ import annotations
@@ -46,6 +47,23 @@ def refresh(form) -> None:
         state.refresh(tangent=form.rank == 2)
 
 
+def reduced(form):
+    """The UFL ``form`` without the Taylor model's terms that vanish at F = F_q, by its rank: an energy reads W_q
+    only, a residual W_q's gradient P_q only (A_q : (F - F_q) = 0), a Jacobian all of it. Every assembly evaluates
+    its states at the current F first (:func:`refresh`), so the values are the same; a residual then neither packs
+    nor contracts the 81 tangent components of each point."""
+    rank = len(form.arguments())
+    if rank >= 2:
+        return form
+    states = {id(s): s for c in form.coefficients() if (s := _OUTPUTS.get(id(getattr(c, "_cpp_object", c))))}
+    mapping: dict = {}
+    for state in states.values():
+        mapping[state.A_q] = ufl.classes.Zero(state.A_q.ufl_shape)
+        if rank == 0:
+            mapping[state.P_q] = ufl.classes.Zero(state.P_q.ufl_shape)
+    return ufl.replace(form, mapping) if mapping else form
+
+
 class _State:
     """W, P, A and F at the quadrature points for one deformation-gradient expression."""
 
@@ -73,8 +91,9 @@ class _State:
 
     def refresh(self, tangent: bool) -> None:
         """W and P at the current inputs; A too if ``tangent`` (a Jacobian's assembly). A residual or an energy
-        reads A only through A : (F - F_q) = 0, so A may lag behind them until a Jacobian needs it, computed then
-        from the decomposition the stress left (explicit dynamic relaxation assembles only residuals)."""
+        does not read A (it is compiled without it, :func:`reduced`), so A may lag behind them until a Jacobian
+        needs it, computed then from the decomposition the stress left (explicit dynamic relaxation assembles only
+        residuals)."""
         now = self._inputs()
         if self._seen is None or not all(np.array_equal(a, b) for a, b in zip(now, self._seen)):
             _EVENT.begin()

@@ -16,7 +16,7 @@ import dolfinx
 import numpy as np
 import ufl
 
-from .assembly import assemble_matrix, assemble_scalar, assemble_vector
+from .assembly import assemble_matrix, assemble_scalar, assemble_vector, compile_form
 from .solver import NonlinearSolver, SolverError
 from .stepping import Stepper
 
@@ -88,11 +88,11 @@ class GeneralizedAlpha(Stepper):
         if damping is not None and (C := damping(alpha_level(v_new, self.v_n, self.af), v)) is not None:
             F = F + C
             self.v_mid = dolfinx.fem.Function(V)
-            self._damp_form = dolfinx.fem.form(damping(self.v_mid, self.v_mid))
+            self._damp_form = compile_form(damping(self.v_mid, self.v_mid))
         self.solver = NonlinearSolver(F, ufl.derivative(F, u, du), u, bcs, solver_options, **kw)
-        self.kinetic_form = dolfinx.fem.form(0.5 * mass(self.v_n, self.v_n))
-        self._momentum = dolfinx.fem.form(momentum(self.v_n)) if momentum is not None else None
-        self._end_energy = dolfinx.fem.form(energy(u))
+        self.kinetic_form = compile_form(0.5 * mass(self.v_n, self.v_n))
+        self._momentum = compile_form(momentum(self.v_n)) if momentum is not None else None
+        self._end_energy = compile_form(energy(u))
         self.u_alpha_out = dolfinx.fem.Function(V, name="displacement_alpha")
         self._u_alpha_trial = dolfinx.fem.Function(V, name="displacement_alpha_trial")
         self._saved = [f.x.array.copy() for f in (u, self.u_n, self.v_n, self.a_n)]
@@ -104,12 +104,12 @@ class GeneralizedAlpha(Stepper):
 
         V = self.u.function_space
         v, da = ufl.TestFunction(V), ufl.TrialFunction(V)
-        mass = dolfinx.fem.form(self._mass(da, v))
+        mass = compile_form(self._mass(da, v))
         M = assemble_matrix(dolfinx.fem.petsc.create_matrix(mass), mass, self.solver.bcs)
         f = ufl.derivative(self._energy(self.u_n), self.u_n, v)
         if self._work is not None and (extra := self._work(self.u_n, v)) is not None:
             f = f + extra
-        rhs = dolfinx.fem.form(-f)
+        rhs = compile_form(-f)
         b = assemble_vector(dolfinx.fem.petsc.create_vector(rhs), rhs)
         dolfinx.fem.petsc.set_bc(b, self.solver.bcs, alpha=0.0)
         ksp = PETSc.KSP().create(V.mesh.comm)

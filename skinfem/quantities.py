@@ -26,7 +26,7 @@ import numpy as np
 import ufl
 from mpi4py import MPI
 
-from .assembly import assemble_scalar, assemble_vector
+from .assembly import assemble_scalar, assemble_vector, compile_form
 from .problem import Problem
 from .stepping import StepInfo
 
@@ -121,15 +121,15 @@ class NeedleForces(Quantity):
 
     def __init__(self, problem: Problem, w):
         self.p, self.w, self.k = problem, w, problem.model.replicas
-        self.force = dolfinx.fem.form(problem.force_form(w))
-        self.area = dolfinx.fem.form(problem.contact_area_form(w))
+        self.force = compile_form(problem.force_form(w))
+        self.area = compile_form(problem.contact_area_form(w))
         backed = problem.scene.needle.backing_radius_mm is not None
-        self.backing = dolfinx.fem.form(problem.backing_force_form(w)) if backed else None
+        self.backing = compile_form(problem.backing_force_form(w)) if backed else None
         v = ufl.TestFunction(problem.V)
         f_int = ufl.derivative(problem.elastic_energy(problem.u), problem.u, v)
         if problem.cracks:
             f_int = f_int + problem.cohesive_work(problem.u, v)
-        self.f_int = dolfinx.fem.form(f_int)
+        self.f_int = compile_form(f_int)
         self.f_vec = dolfinx.fem.petsc.create_vector(self.f_int)
         Vz = problem.V.sub(problem.axis)
         fdim = problem.model.mesh.topology.dim - 1
@@ -283,8 +283,8 @@ class CrackExtent(Quantity):
 
     def __init__(self, problem: Problem, w):
         self.p, self.w = problem, w
-        self.failed = [dolfinx.fem.form(c.failed_area_form()) for c in problem.cracks]
-        self.hole = (dolfinx.fem.form(problem.erosion.exposed(problem.w) * problem.dS_exposed)  # walls and floor
+        self.failed = [compile_form(c.failed_area_form()) for c in problem.cracks]
+        self.hole = (compile_form(problem.erosion.exposed(problem.w) * problem.dS_exposed)  # walls and floor
                      if problem.erosion is not None else None)
 
     def columns(self) -> list[str]:
@@ -336,9 +336,9 @@ class EnergyAudit(Quantity):
     def __init__(self, problem: Problem, w, dynamic: bool, skin, hybrid=None, impact=None):
         self.p, self.k = problem, problem.model.replicas
         self.dynamic, self.skin, self.hybrid, self.impact = dynamic, skin, hybrid, impact
-        self.elastic = dolfinx.fem.form(problem.elastic_energy(w))
-        self.penalty = dolfinx.fem.form(problem.contact_energy(w))
-        self.cohesive = [tuple(dolfinx.fem.form(f) for f in c.energy_forms(w)) for c in problem.cracks]
+        self.elastic = compile_form(problem.elastic_energy(w))
+        self.penalty = compile_form(problem.contact_energy(w))
+        self.cohesive = [tuple(compile_form(f) for f in c.energy_forms(w)) for c in problem.cracks]
         self.ext = dict(W=0.0, travel=0.0, force=0.0, W_max=0.0)
 
     def columns(self) -> list[str]:

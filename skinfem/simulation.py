@@ -23,7 +23,7 @@ from . import linear, physics
 from . import mesh as meshing
 from . import regime as regimes
 from . import summary as summaries
-from .assembly import assemble_scalar
+from .assembly import assemble_scalar, compile_form
 from .erosion import FrontSettling
 from .hybrid import DynamicRelaxation, QuasiStaticWithSnaps, Relaxation
 from .impact import NeedleImpact
@@ -159,14 +159,14 @@ def _steppers(scene, problem, analysis: str, linear_solver: linear.LinearSolver,
         elif sv.snap == "dynamic-relaxation":
             relax = DynamicRelaxation(log=say)
         eroding = problem.erosion is not None
-        force = dolfinx.fem.form(problem.force_form(problem.u)) if eroding else None
+        force = compile_form(problem.force_form(problem.u)) if eroding else None
         loaded = (lambda: problem.model.replicas * assemble_scalar(force)) if eroding else None
         settling = FrontSettling(problem.erosion, problem.energy) if problem.erosion is not None else None
         stepper = QuasiStaticWithSnaps(static, skin, relax, settling=settling, force=loaded)
         return Steppers(stepper, skin, stepper.u_report, hybrid=stepper)
     if not impact:
         return Steppers(skin, skin, skin.u_alpha_out)
-    force = dolfinx.fem.form(problem.force_form(skin.u_alpha))
+    force = compile_form(problem.force_form(skin.u_alpha))
     k = problem.model.replicas  # the needle is whole; the model holds 1/k of the skin
     impact_stepper = NeedleImpact(skin, problem.place_needle, lambda: k * assemble_scalar(force), motion.needle_mass,
                                   motion.impact_velocity_mm_per_s, motion.drive_force_N)

@@ -16,7 +16,7 @@ import dolfinx.fem.petsc
 import numpy as np
 from petsc4py import PETSc
 
-from .assembly import assemble_matrix, assemble_vector
+from .assembly import assemble_matrix, assemble_vector, compile_form
 from .compat import petsc_option_used, snes_set_function_domain_error, snes_set_lag_preconditioner
 
 _REASONS = {v: k for k, v in vars(PETSc.SNES.ConvergedReason).items() if isinstance(v, int)}
@@ -136,8 +136,8 @@ class NonlinearSolver:
         self._refactor = False  # the next Jacobian is factorised
         self._fault: Exception | None = None  # raised inside a callback during the current solve
         self.u, self.bcs = u, list(bcs)
-        self.F = dolfinx.fem.form(F, jit_options=fo.get("jit"))
-        self.J = dolfinx.fem.form(J, jit_options=fo.get("jit"))
+        self.F = compile_form(F, fo.get("jit"))
+        self.J = compile_form(J, fo.get("jit"))
         self.b = dolfinx.fem.petsc.create_vector(self.F)
         self.A = dolfinx.fem.petsc.create_matrix(self.J, matrix_type)
         self.x = u.x.petsc_vec.copy()

@@ -7,6 +7,7 @@ through :mod:`skinfem.assembly`, which refreshes the material points first."""
 from __future__ import annotations
 
 import re
+from types import SimpleNamespace
 from pathlib import Path
 
 import pytest
@@ -47,7 +48,6 @@ def test_the_tangent_lags_only_until_a_jacobian_needs_it():
     residuals of other displacements gets the tangent of its own displacement, and a residual after a Jacobian of an
     inverted state (NaN tangent) is finite: each equals the one of a fresh state at that displacement."""
     import gc
-    from types import SimpleNamespace
 
     import dolfinx
     import numpy as np
@@ -107,3 +107,45 @@ def test_the_tangent_lags_only_until_a_jacobian_needs_it():
     ref_r, _ = fresh("one")
     r1 = residual(R)
     assert np.isfinite(r1).all() and np.allclose(r1, ref_r, rtol=1e-12, atol=1e-14 * abs(ref_r).max())
+
+
+def test_residuals_and_energies_are_compiled_without_the_terms_that_vanish():
+    """A residual reads the stress P_q alone (A_q : (F - F_q) = 0 where it is evaluated), an energy W_q alone:
+    compiled that way (:func:`skinfem.assembly.compile_form`) they hold fewer coefficients and give the values
+    of the whole Taylor model; a Jacobian keeps the tangent. And no module compiles a form past that function."""
+    import dolfinx
+    import dolfinx.fem.petsc
+    import numpy as np
+    import ufl
+    from mpi4py import MPI
+
+    from skinfem import assembly
+    from skinfem.material_points import MaterialPoints
+
+    msh = dolfinx.mesh.create_unit_cube(MPI.COMM_SELF, 2, 2, 2)
+    V = dolfinx.fem.functionspace(msh, ("Lagrange", 2, (3,)))
+    layer = SimpleNamespace(law="ogden", mu_MPa=[0.1, 0.02], alpha=[5.0, -3.0])
+    points = MaterialPoints(msh, np.zeros(msh.topology.index_map(3).size_local, dtype=np.int32), [layer], 2)
+    u = dolfinx.fem.Function(V)
+    x = V.tabulate_dof_coordinates()
+    u.x.array[:] = np.c_[0.1 * x[:, 1], -0.05 * x[:, 0] ** 2, 0.2 * x[:, 2] * x[:, 0]].reshape(-1)
+    energy = points.density(ufl.Identity(3) + ufl.grad(u)) * ufl.dx(metadata={"quadrature_degree": 2})
+    R = ufl.derivative(energy, u, ufl.TestFunction(V))
+    J = ufl.derivative(R, u, ufl.TrialFunction(V))
+    state = next(iter(points._states.values()))
+    for whole, kept, dropped in ((energy, {state.W_q}, {state.P_q, state.A_q}), (R, {state.P_q}, {state.A_q}),
+                                 (J, {state.A_q}, set())):
+        full, compiled = dolfinx.fem.form(whole), assembly.compile_form(whole)
+        held = {id(c) for c in compiled._cpp_object.coefficients}
+        assert all(id(f._cpp_object) in held for f in kept)
+        assert not any(id(f._cpp_object) in held for f in dropped)
+        if whole is energy:
+            a, b = assembly.assemble_scalar(full), assembly.assemble_scalar(compiled)
+            assert a != 0.0 and b == pytest.approx(a, rel=1e-13)
+        elif whole is R:
+            ra = assembly.assemble_vector(dolfinx.fem.petsc.create_vector(full), full).array
+            rb = assembly.assemble_vector(dolfinx.fem.petsc.create_vector(compiled), compiled).array
+            assert abs(ra).max() > 0.0 and np.allclose(rb, ra, rtol=1e-13, atol=1e-15 * abs(ra).max())
+    pkg = Path(__file__).resolve().parent.parent / "skinfem"
+    direct = re.compile(r"dolfinx\.fem\.form\(")
+    assert [p.name for p in pkg.glob("*.py") if p.name != "assembly.py" and direct.search(p.read_text())] == []
