@@ -616,7 +616,9 @@ class Solver(_Strict):
     max_cutbacks: int = Field(default=40, ge=0, le=60)  # per step; dt_min_s is the real floor
     """Cutbacks (halvings) allowed per step."""
     easy_iterations: int = Field(default=5, ge=1, le=50)
-    """A step with at most this many Newton iterations lets the next grow by 1.5x."""
+    """A step with at most this many Newton iterations lets the next grow (by step_growth)."""
+    step_growth: float = Field(default=1.5, gt=1.0, le=4.0)
+    """The factor by which an easy step lets the next grow (-): after a snap's cut-backs the step climbs back by it."""
     recall_snap_step: bool = False
     """A failed step retries at once with the step that crossed the last snap, instead of halving down to it."""
     max_iterations: int = Field(default=25, ge=2, le=500)

@@ -2,7 +2,7 @@
 
 A step that fails (SNES diverges, or a non-finite state) is restored and retried with half the time step, and the
 run goes on with the step that worked; after an easy step (few Newton iterations, not counting those that re-balance
-the body at the step's load after an erosion) the step grows by 1.5x, but after a cut-back only once ``calm`` easy
+the body at the step's load after an erosion) the step grows by ``grow``, but after a cut-back only once ``calm`` easy
 steps in a row have passed (through a snap, growing at once fails every other step, each failure a whole Newton
 budget). With ``recall``, a step's second cut-back goes at once to the step that crossed the last snap (when that
 is smaller), so that each snap after the first is not found again by halving from a travel-sized step (an eroding

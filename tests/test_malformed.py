@@ -133,6 +133,7 @@ DICTS = [
     ({"solver": {"dt_min_s": 0.1, "dt_max_s": 0.01}}, ["solver.dt_min_s = 0.1 must be < dt_max_s = 0.01"]),
     ({"solver": {"stall_iterations": 25}}, ["solver.stall_iterations = 25 must be < solver.max_iterations = 25"]),
     ({"solver": {"stall_iterations": -1}}, ["solver.stall_iterations = -1", "greater than or equal to 0"]),
+    ({"solver": {"step_growth": 1.0}}, ["solver.step_growth = 1.0", "greater than 1"]),
     ({"needle": {"length_mm": 0.01}}, ["length_mm = 0.01 must exceed the tip radius"]),
     ({"cohesive": {"depth_mm": 5.0}}, ["cohesive.depth_mm = 5.0 must be <= skin depth"]),
     ({"unknown_section": {}}, ["unknown_section", "unknown key"]),

@@ -8,7 +8,7 @@ import csv
 import pytest
 
 from skinfem.scene import load_scene
-from skinfem.simulation import RunError, run
+from skinfem.simulation import RunError, run, time_control
 from skinfem.solver import SolverError, SolveStats
 from skinfem.stepping import Stepper, SteppingError, TimeControl
 
@@ -57,6 +57,17 @@ def test_cutback_retry_grow_and_output_times():
     assert all(i.dt <= 0.03 + 1e-15 for i in infos)
     assert max(toy.trials) > 0.03  # it keeps trying to grow after easy steps
     assert sum(i.output for i in infos) == 2
+
+
+@pytest.mark.parametrize("grow", [1.5, 2.0, 3.0])
+def test_easy_steps_grow_by_the_scenes_factor(grow):
+    """From a small first step, each easy step multiplies the next by ``grow`` until dt_max."""
+    toy = Toy(max_dt=1.0)
+    infos = toy.run(TimeControl(end=1.0, dt_initial=1e-4, dt_min=1e-6, dt_max=0.05, grow=grow))
+    ratios = [b.dt / a.dt for a, b in zip(infos, infos[1:]) if b.dt < 0.05 and b.time < 1.0 - 0.05]
+    assert ratios and all(r == pytest.approx(grow) for r in ratios)
+    scene = load_scene(None, [f"solver.step_growth={grow}"])
+    assert time_control(scene).grow == grow
 
 
 def test_after_a_cutback_the_step_waits_for_calm_steps_before_growing():
