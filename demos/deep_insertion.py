@@ -9,8 +9,8 @@
 # when does the tip reach the dermis, is the dermis cut, what force does the applicator need over the stroke, and
 # how much of it is friction?
 #
-# Units: mm, N, MPa, s. The full run takes about an hour on one core (52 min measured beside other runs; its numbers
-# in `docs/findings/deep.md`, trial L): the skin meets the backing at about 636 um of travel. A run that stops
+# Units: mm, N, MPa, s. The full run takes 40-50 minutes on one core (42 and 52 min measured beside other runs; its
+# numbers in `docs/findings/deep.md`, trial L): the skin meets the backing at about 634 um of travel. A run that stops
 # early says where and why, and what it measured is read below all the same. `SKINFEM_QUICK=1`: the first 30 um, a
 # check of the pipeline in seconds.
 
