@@ -55,7 +55,7 @@ def reduced(form):
     rank = len(form.arguments())
     if rank >= 2:
         return form
-    states = {id(s): s for c in form.coefficients() if (s := _OUTPUTS.get(id(getattr(c, "_cpp_object", c))))}
+    states = {id(s): s for c in form.coefficients() if (s := _OUTPUTS.get(id(c._cpp_object))) is not None}
     mapping: dict = {}
     for state in states.values():
         mapping[state.A_q] = ufl.classes.Zero(state.A_q.ufl_shape)
