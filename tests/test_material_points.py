@@ -7,8 +7,8 @@ through :mod:`skinfem.assembly`, which refreshes the material points first."""
 from __future__ import annotations
 
 import re
-from types import SimpleNamespace
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 from test_parallel import CASES
@@ -36,9 +36,10 @@ def test_pointwise_equals_symbolic(kind):
 
 
 def test_every_assembly_goes_through_the_assembly_module():
-    """A form assembled past :mod:`skinfem.assembly` could read material points of another displacement."""
+    """A form assembled past :mod:`skinfem.assembly` could read material points of another displacement; a form
+    compiled past it (:func:`skinfem.assembly.compile_form`) would keep the terms that vanish where it is read."""
     pkg = Path(__file__).resolve().parent.parent / "skinfem"
-    direct = re.compile(r"dolfinx\.fem\.(petsc\.)?assemble_(scalar|vector|matrix)")
+    direct = re.compile(r"dolfinx\.fem\.(petsc\.)?assemble_(scalar|vector|matrix)|dolfinx\.fem\.form\(")
     offenders = [p.name for p in pkg.glob("*.py") if p.name != "assembly.py" and direct.search(p.read_text())]
     assert offenders == []
 
@@ -112,7 +113,7 @@ def test_the_tangent_lags_only_until_a_jacobian_needs_it():
 def test_residuals_and_energies_are_compiled_without_the_terms_that_vanish():
     """A residual reads the stress P_q alone (A_q : (F - F_q) = 0 where it is evaluated), an energy W_q alone:
     compiled that way (:func:`skinfem.assembly.compile_form`) they hold fewer coefficients and give the values
-    of the whole Taylor model; a Jacobian keeps the tangent. And no module compiles a form past that function."""
+    of the whole Taylor model; a Jacobian keeps the tangent."""
     import dolfinx
     import dolfinx.fem.petsc
     import numpy as np
@@ -133,19 +134,20 @@ def test_residuals_and_energies_are_compiled_without_the_terms_that_vanish():
     R = ufl.derivative(energy, u, ufl.TestFunction(V))
     J = ufl.derivative(R, u, ufl.TrialFunction(V))
     state = next(iter(points._states.values()))
-    for whole, kept, dropped in ((energy, {state.W_q}, {state.P_q, state.A_q}), (R, {state.P_q}, {state.A_q}),
-                                 (J, {state.A_q}, set())):
-        full, compiled = dolfinx.fem.form(whole), assembly.compile_form(whole)
-        held = {id(c) for c in compiled._cpp_object.coefficients}
-        assert all(id(f._cpp_object) in held for f in kept)
-        assert not any(id(f._cpp_object) in held for f in dropped)
-        if whole is energy:
-            a, b = assembly.assemble_scalar(full), assembly.assemble_scalar(compiled)
-            assert a != 0.0 and b == pytest.approx(a, rel=1e-13)
-        elif whole is R:
-            ra = assembly.assemble_vector(dolfinx.fem.petsc.create_vector(full), full).array
-            rb = assembly.assemble_vector(dolfinx.fem.petsc.create_vector(compiled), compiled).array
-            assert abs(ra).max() > 0.0 and np.allclose(rb, ra, rtol=1e-13, atol=1e-15 * abs(ra).max())
-    pkg = Path(__file__).resolve().parent.parent / "skinfem"
-    direct = re.compile(r"dolfinx\.fem\.form\(")
-    assert [p.name for p in pkg.glob("*.py") if p.name != "assembly.py" and direct.search(p.read_text())] == []
+    W, P, A = (id(f._cpp_object) for f in (state.W_q, state.P_q, state.A_q))
+
+    def held(form) -> set[int]:
+        return {id(c) for c in form._cpp_object.coefficients}
+
+    full, compiled = dolfinx.fem.form(energy), assembly.compile_form(energy)
+    assert W in held(compiled) and not {P, A} & held(compiled)
+    a, b = assembly.assemble_scalar(full), assembly.assemble_scalar(compiled)
+    assert a != 0.0 and b == pytest.approx(a, rel=1e-13)
+
+    full, compiled = dolfinx.fem.form(R), assembly.compile_form(R)
+    assert P in held(compiled) and A not in held(compiled)
+    ra = assembly.assemble_vector(dolfinx.fem.petsc.create_vector(full), full).array
+    rb = assembly.assemble_vector(dolfinx.fem.petsc.create_vector(compiled), compiled).array
+    assert abs(ra).max() > 0.0 and np.allclose(rb, ra, rtol=1e-13, atol=1e-15 * abs(ra).max())
+
+    assert A in held(assembly.compile_form(J))
