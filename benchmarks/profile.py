@@ -88,7 +88,7 @@ def profile(path: str, depth: float, overrides: list[str]) -> dict:
         r = run(scene, None, log=lambda m: None)
         return r, r.wall
     r, wall, split, factorisations = _measured(go)
-    return dict(dofs=r.dofs, steps=r.steps, newton=r.newton, krylov=r.krylov, wall=wall,
+    return dict(dofs=r.dofs, steps=r.steps, newton=r.newton, failed=r.failed_newton, krylov=r.krylov, wall=wall,
                 factorisations=factorisations, force=max(x["reaction_force_N"] for x in r.rows), split=split)
 
 
@@ -135,6 +135,7 @@ def profile_resumed(folder: Path, steps: int, options: dict) -> dict:
             shutil.rmtree(tmp)
     new = r.rows[-steps:]  # the history holds the run's earlier steps too
     return dict(dofs=r.dofs, steps=len(new), newton=sum(int(x["newton_iterations"]) for x in new),
+                failed=sum(int(x["failed_newton_iterations"]) for x in new),
                 krylov=sum(int(x["krylov_iterations"]) for x in new), wall=wall, factorisations=factorisations,
                 force=r.rows[-1]["reaction_force_N"], split=split)
 
@@ -150,8 +151,9 @@ def main() -> None:
     args = ap.parse_args()
     PETSc.Log.begin()
     lines = [f"# Newton-iteration profile ({date.today()}, {platform.node()}, {MPI.COMM_WORLD.size} rank(s))", "",
-             "| model | variant | DOFs | steps | Newton | Krylov | factorisations | wall (s) | s / Newton | "
-             + " | ".join(EVENTS) + " | rest | peak (last, resumed) force (mN) |", "|" + "---|" * (11 + len(EVENTS))]
+             "| model | variant | DOFs | steps | Newton (kept + cut back) | Krylov | factorisations | wall (s) | "
+             "s / Newton | " + " | ".join(EVENTS) + " | rest | peak (last, resumed) force (mN) |",
+             "|" + "---|" * (11 + len(EVENTS))]
     if args.resume is not None:
         label = f"{args.resume.name}, resumed for {args.steps} steps"
         runs = [(label, name, lambda o=options: profile_resumed(args.resume, args.steps, o))
@@ -162,10 +164,10 @@ def main() -> None:
                 for model in args.model or list(SCENES) for name in args.variant or list(VARIANTS)]
     for model, name, measure in runs:
         p = measure()
-        n = max(p["newton"], 1)
+        n = max(p["newton"] + p["failed"], 1)  # every iteration made, those of the attempts cut back too
         cols = " | ".join(f"{p['split'][k] / n:.3f}" for k in [*EVENTS, "rest"])
-        lines.append(f"| {model} | {name} | {p['dofs']} | {p['steps']} | {p['newton']} | {p['krylov']} | "
-                     f"{p['factorisations']} | {p['wall']:.1f} | {p['wall'] / n:.3f} | "
+        lines.append(f"| {model} | {name} | {p['dofs']} | {p['steps']} | {p['newton']} + {p['failed']} | "
+                     f"{p['krylov']} | {p['factorisations']} | {p['wall']:.1f} | {p['wall'] / n:.3f} | "
                      f"{cols} | {1e3 * p['force']:.4f} |")
         if MPI.COMM_WORLD.rank == 0:
             print(lines[-1], flush=True)

@@ -404,12 +404,13 @@ class Kinematics(Quantity):
 
 
 class Effort(Quantity):
-    """The step's Newton and Krylov iterations and cut-backs, its size (s) and the wall time since the run began
-    (s; a resumed run's continues from its checkpoint's). Accumulates the run's totals (its state)."""
+    """The step's Newton iterations (of the attempt kept, and of the attempts that failed and were cut back), Krylov
+    iterations and cut-backs, its size (s) and the wall time since the run began (s; a resumed run's continues from
+    its checkpoint's). Accumulates the run's totals (its state)."""
 
     def __init__(self, t_start: float):
         self.t_start = t_start
-        self.totals = dict(newton=0, krylov=0, cutbacks=0)
+        self.totals = dict(newton=0, krylov=0, cutbacks=0, failed_newton=0)
 
     def wall(self) -> float:
         """The run's wall time so far (s), the earlier processes' up to the checkpoint a resumed run started from
@@ -417,15 +418,16 @@ class Effort(Quantity):
         return time.perf_counter() - self.t_start
 
     def columns(self) -> list[str]:
-        return ["newton_iterations", "krylov_iterations", "cutbacks", "dt_s", "wall_s"]
+        return ["newton_iterations", "krylov_iterations", "cutbacks", "failed_newton_iterations", "dt_s", "wall_s"]
 
     def measure(self, step: Step, row: dict) -> dict:
         info = step.info
         self.totals["newton"] += info.newton
         self.totals["krylov"] += info.krylov
         self.totals["cutbacks"] += info.cutbacks
+        self.totals["failed_newton"] += info.failed_newton
         return dict(newton_iterations=info.newton, krylov_iterations=info.krylov, cutbacks=info.cutbacks,
-                    dt_s=info.dt, wall_s=self.wall())
+                    failed_newton_iterations=info.failed_newton, dt_s=info.dt, wall_s=self.wall())
 
     def state(self) -> dict:
         return dict(self.totals, wall=self.wall())

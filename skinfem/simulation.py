@@ -62,6 +62,7 @@ class RunResult:
     events: list = field(default_factory=list)  # skinfem.events.Event of the history
     regime: object = None  # skinfem.regime.Regime: the analysis used and why
     stop_reason: str = ""  # why a run ended before its end time without failing (impact: rebound, depth)
+    failed_newton: int = 0  # Newton iterations of the attempts that failed and were cut back (not in ``newton``)
 
     @property
     def events_by_name(self) -> dict:
@@ -242,6 +243,8 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
                      hold0=int(state["loop"].get("hold", 0)), recall0=float(state["loop"].get("recall", 0.0)))
         say(f"skinfem: resuming {out} from its checkpoint at step {start['n0']}, t = {start['t0']:.6g} s")
     columns = registry.columns
+    # a column added since the checkpoint was written was not recorded for its rows: NaN there, not a guess
+    rows = [{c: row.get(c, np.nan) for c in columns} for row in rows]
     history = History(out / "history.csv", columns, comm, rows) if out is not None else _Memory(columns)
     fields = Fields(out / "fields.xdmf", problem, fields_kept) if (out is not None and scene.output.xdmf) else None
     say(f"skinfem: {scene.skin.model} model, {dofs} DOFs, P{scene.mesh.degree}, {analysis}"
@@ -312,7 +315,8 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
         raise RunError(f"run stopped at t = {t_last:.6g} s: {err}; the history and fields written "
                        f"before are readable", RunResult(history.rows, dofs, len(history.rows), totals["newton"],
                                                           totals["krylov"], totals["cutbacks"],
-                                                          effort.wall(), out)) from None
+                                                          effort.wall(), out,
+                                                          failed_newton=totals["failed_newton"])) from None
     finally:
         progress.close()
         history.close()
@@ -336,7 +340,7 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     if out is not None and scene.output.animation and comm.rank == 0 and (out / "frames").is_dir():
         _animate(out / "frames", out / "insertion.gif", say)
     result = RunResult(rows, dofs, len(rows), totals["newton"], totals["krylov"], totals["cutbacks"],
-                       effort.wall(), out, found, regime, stepper.stop_reason)
+                       effort.wall(), out, found, regime, stepper.stop_reason, totals["failed_newton"])
     if rows:
         viscous = " (with a Prony series the residual also holds the viscous work: elastic energy is the " \
                   "instantaneous Ogden energy)" if problem.visco else ""
@@ -355,8 +359,8 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
                        f"{failure}{where}", result) from failure
     ended = f" ({result.stop_reason})" if result.stop_reason else ""
     snaps = f", {hybrid.snaps} steps quasi-static Newton could not take" if hybrid else ""
-    say(f"skinfem: done{ended}, {len(rows)} steps, {totals['newton']} Newton iterations, {totals['cutbacks']} "
-        f"cutbacks{snaps}, {result.wall:.1f} s")
+    say(f"skinfem: done{ended}, {len(rows)} steps, {totals['newton']} Newton iterations (and "
+        f"{totals['failed_newton']} in attempts cut back), {totals['cutbacks']} cutbacks{snaps}, {result.wall:.1f} s")
     return result
 
 

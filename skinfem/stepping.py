@@ -45,6 +45,7 @@ class StepInfo:
     dt_next: float = 0.0  # the step the next one will try (s): with ``step`` and ``time``, where a resumed run starts
     hold_next: int = 0  # easy steps still needed before the step may grow (after a cut-back)
     recall_next: float = 0.0  # the step that crossed the last snap (s; 0: none yet), with ``recall``
+    failed_newton: int = 0  # Newton iterations of the attempts that failed and were cut back (``newton``: the one kept)
 
 
 @dataclass
@@ -129,7 +130,7 @@ class Stepper(ABC):
             step = min(dt, next_out - t)
             if next_out - (t + step) < 0.25 * step:  # do not leave a sliver before an output time
                 step = next_out - t
-            cutbacks = 0
+            cutbacks, failed = 0, 0
             self.save()
             if constraint is not None:
                 constraint.save()
@@ -148,6 +149,7 @@ class Stepper(ABC):
                     if constraint is not None:
                         constraint.restore()
                     cutbacks += 1
+                    failed += err.iterations if isinstance(err, SolverError) else 0
                     tried, step = step, step * control.cut
                     if control.recall and cutbacks == 2 and recalled > 0.0:
                         step = min(step, recalled)
@@ -174,7 +176,7 @@ class Stepper(ABC):
             else:  # a hard or cut-back step, or too soon after one: go on with the step that worked
                 dt = min(step, control.dt_max)
             info = StepInfo(n, t_new, step, stats.newton, stats.krylov, cutbacks, time.perf_counter() - start, is_out,
-                            dt, hold, recalled)
+                            dt, hold, recalled, failed)
             infos.append(info)
             t = t_new
             if on_step is not None and (reason := on_step(info)):

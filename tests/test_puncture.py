@@ -46,6 +46,10 @@ def test_epidermis_splits_with_a_force_drop(punctured):
     assert last["crack_through_mm"] >= t_epi
     # the paper's law does not crack the dermis: damage stays within two elements of the interface
     assert last["crack_damaged_depth_mm"] < t_epi + 2.5 * scene.mesh.h_path
+    # the snap's steps are cut back; their failed attempts' Newton iterations are counted beside the kept ones
+    failed = [r["failed_newton_iterations"] for r in result.rows]
+    assert all(f == 0 for f, r in zip(failed, result.rows) if r["cutbacks"] == 0)
+    assert result.failed_newton == sum(failed) > 0
 
 
 def test_energy_balance_and_dissipation(punctured):

@@ -59,6 +59,15 @@ def test_cutback_retry_grow_and_output_times():
     assert sum(i.output for i in infos) == 2
 
 
+def test_the_iterations_of_attempts_cut_back_are_counted_apart():
+    """Each failed attempt's Newton iterations (the toy's solver reports 3) go to the step's ``failed_newton``; the
+    iterations of the attempt kept stay ``newton``."""
+    toy = Toy(max_dt=0.03)
+    infos = toy.run(TimeControl(end=1.0, dt_initial=0.1, dt_min=1e-4, dt_max=0.2))
+    assert sum(i.cutbacks for i in infos) >= 2
+    assert all(i.failed_newton == 3 * i.cutbacks and i.newton == 2 for i in infos)
+
+
 @pytest.mark.parametrize("grow", [1.5, 2.0, 3.0])
 def test_easy_steps_grow_by_the_scenes_factor(grow):
     """From a small first step, each easy step multiplies the next by ``grow`` until dt_max."""
