@@ -435,4 +435,5 @@ class Effort(Quantity):
     def load_state(self, state: dict) -> None:
         state = dict(state)
         self.t_start -= float(state.pop("wall", 0.0))
+        state.setdefault("failed_newton", float("nan"))  # a checkpoint from before they were counted: unknown
         self.totals.update(state)

@@ -62,7 +62,7 @@ class RunResult:
     events: list = field(default_factory=list)  # skinfem.events.Event of the history
     regime: object = None  # skinfem.regime.Regime: the analysis used and why
     stop_reason: str = ""  # why a run ended before its end time without failing (impact: rebound, depth)
-    failed_newton: int = 0  # Newton iterations of the attempts that failed and were cut back (not in ``newton``)
+    failed_newton: float = 0  # Newton iterations of the attempts cut back (not in ``newton``; NaN: not counted)
 
     @property
     def events_by_name(self) -> dict:
@@ -359,8 +359,11 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
                        f"{failure}{where}", result) from failure
     ended = f" ({result.stop_reason})" if result.stop_reason else ""
     snaps = f", {hybrid.snaps} steps quasi-static Newton could not take" if hybrid else ""
-    say(f"skinfem: done{ended}, {len(rows)} steps, {totals['newton']} Newton iterations (and "
-        f"{totals['failed_newton']} in attempts cut back), {totals['cutbacks']} cutbacks{snaps}, {result.wall:.1f} s")
+    failed = totals["failed_newton"]
+    failed_text = (f"and {failed} in attempts cut back" if not np.isnan(failed) else
+                   "those of attempts cut back not counted before the checkpoint it resumed from")
+    say(f"skinfem: done{ended}, {len(rows)} steps, {totals['newton']} Newton iterations ({failed_text}), "
+        f"{totals['cutbacks']} cutbacks{snaps}, {result.wall:.1f} s")
     return result
 
 
