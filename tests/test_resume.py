@@ -8,6 +8,7 @@ layers, and the eroding axisymmetric core under the hybrid analysis."""
 from __future__ import annotations
 
 import csv
+import json
 import math
 import os
 import shutil
@@ -21,6 +22,9 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+
+from skinfem.scene import load_run_scene
+from skinfem.simulation import run
 
 REPO = Path(__file__).resolve().parent.parent
 CASES = {
@@ -156,3 +160,28 @@ def test_resume_refuses_what_it_cannot_continue(tmp_path):
                                                                               "size_path_mm = 0.004"))
     p = subprocess.run(_cmd(1, "--resume", str(out)), cwd=REPO, capture_output=True, text=True)
     assert p.returncode == 2 and "no checkpoint" in p.stderr
+
+
+def test_a_checkpoint_from_before_a_column_resumes_with_nan_in_it(tmp_path):
+    """A run checkpointed before ``failed_newton_iterations`` existed (the column removed from the checkpoint's
+    rows and totals) resumes: the old rows hold NaN there (not measured, not a guessed 0), the new rows their
+    counts, and the run's last line says its total of failed attempts is not whole."""
+    out = tmp_path / "r"
+    sets = sum((["--set", o] for o in ["motion.final_depth_mm=0.02", *COMMON]), [])
+    _kill_after(_cmd(1, *sets, "--out", str(out)), out / "history.csv", 8)
+    latest = json.loads((out / "checkpoint" / "latest.json").read_text())
+    path = out / "checkpoint" / f"state.{latest['step']}.npz"
+    with np.load(path) as z:
+        state = dict(z)
+    rows = json.loads(str(state["d:rows/v:"]))
+    for row in rows:
+        del row["failed_newton_iterations"]
+    state["d:rows/v:"] = np.asarray(json.dumps(rows))
+    del state["d:totals/d:failed_newton/v:"]
+    np.savez(path, **state)
+    said: list[str] = []
+    resumed = run(load_run_scene(out / "scene.toml"), out, resume=True, log=said.append)
+    column = resumed.history["failed_newton_iterations"]
+    assert len(resumed.rows) > len(rows) and np.isnan(column[: len(rows)]).all()
+    assert np.isfinite(column[len(rows):]).all() and np.isnan(resumed.failed_newton)
+    assert "not counted before the checkpoint" in said[-1]
