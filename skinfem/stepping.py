@@ -8,10 +8,10 @@ budget). With ``recall``, a step's second cut-back goes at once to the step that
 is smaller), so that each snap after the first is not found again by halving from a travel-sized step (an eroding
 core's every row: about 15 failed solves). A snap is a step cut back twice or more; a step cut back once is a hard
 step, whose size says nothing of the next snap's. With a ``constraint`` (the augmented Lagrangian's contact
-multiplier), a solved step is solved again at its load as long as the constraint, shown the step's balanced displacement, changes
-(its re-solves count as re-balancing, not as the step's hardness), and a failed step restores it too. Output times
-are hit exactly. Below ``dt_min`` the run stops with
-:class:`SteppingError`; everything accepted before stays written. ``on_step(info)`` may return a reason (str) to end
+multiplier), a solved step is solved again at its load as long as the constraint, shown the step's balanced
+displacement, changes (its re-solves count as re-balancing, not as the step's hardness), and a failed step restores
+it too. Output times are hit exactly. Below ``dt_min`` the run stops with :class:`SteppingError`; everything
+accepted before stays written. ``on_step(info)`` may return a reason (str) to end
 the run early (e.g. the needle left the skin).
 """
 
