@@ -6,12 +6,11 @@ the body at the step's load after an erosion) the step grows by ``grow``, but af
 steps in a row have passed (through a snap, growing at once fails every other step, each failure a whole Newton
 budget). With ``recall``, a step's second cut-back goes at once to the step that crossed the last snap (when that
 is smaller), so that each snap after the first is not found again by halving from a travel-sized step (an eroding
-core's every row: about 15 failed solves). A snap is a step cut back twice or more; a step cut back once is a hard
-step, whose size says nothing of the next snap's. With a ``constraint`` (the augmented Lagrangian's contact
-multiplier), a solved step is solved again at its load as long as the constraint, shown the step's balanced
-displacement, changes (its re-solves count as re-balancing, not as the step's hardness), and a failed step restores
-it too. Output times are hit exactly. Below ``dt_min`` the run stops with :class:`SteppingError`; everything
-accepted before stays written. ``on_step(info)`` may return a reason (str) to end
+core's every row: about 15 failed solves). With a ``constraint`` (the augmented Lagrangian's contact multiplier), a
+solved step is solved again at its load as long as the constraint, shown the step's balanced displacement, changes
+(its re-solves count as re-balancing, not as the step's hardness), and a failed step restores it too. Output times
+are hit exactly. Below ``dt_min`` the run stops with
+:class:`SteppingError`; everything accepted before stays written. ``on_step(info)`` may return a reason (str) to end
 the run early (e.g. the needle left the skin).
 """
 
@@ -159,7 +158,7 @@ class Stepper(ABC):
                             f"step from t = {t:.6g} s failed after {cutbacks} cutbacks "
                             f"(last dt = {tried:.3g}"
                             f" s, dt_min = {control.dt_min:.3g} s): {err}", t, tried, str(err)) from err
-            if cutbacks >= 2:  # a snap found by halving (one cut-back is a hard step: it does not say a snap's size)
+            if cutbacks:
                 recalled = step
             t_new = t + step
             if abs(t_new - next_out) <= eps:

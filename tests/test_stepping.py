@@ -124,32 +124,6 @@ def test_recall_enters_each_later_snap_with_two_failures():
     assert 0.0 < infos[-1].recall_next <= 1e-3
 
 
-class SnapsAndHardSteps(Snaps):
-    """As :class:`Snaps`, and between the snaps steps that start within [y, y + width] (y in ``hard``) fail once
-    unless at most ``hard_dt`` long: hard steps, each crossed after one cut-back."""
-
-    def __init__(self, at, max_dt, hard, hard_dt, width=0.05):
-        super().__init__(at, max_dt, width)
-        self.hard, self.hard_dt = hard, hard_dt
-
-    def solve(self, t, dt):
-        if dt > self.hard_dt and any(y <= t < y + self.width for y in self.hard):
-            self.trials.append(dt)
-            raise SolverError("DIVERGED_LINE_SEARCH", 3, 1.0)
-        return super().solve(t, dt)
-
-
-def test_a_hard_step_between_snaps_does_not_change_the_recalled_step():
-    """A step cut back once (a hard step, crossed at half its size) between two snaps is not a snap: the recall
-    still goes to the step that crossed the last snap, and each later snap is entered with two failures."""
-    toy = SnapsAndHardSteps([0.2, 0.5, 0.8], 1e-3, hard=[0.35, 0.65], hard_dt=0.03)
-    infos = toy.run(TimeControl(end=1.0, dt_initial=0.05, dt_min=1e-6, dt_max=0.05, recall=True))
-    assert infos[-1].time == pytest.approx(1.0)
-    assert [i.cutbacks for i in infos if i.cutbacks == 1]  # the hard steps were met
-    assert [i.cutbacks for i in infos if i.cutbacks > 1] == [6, 2, 2]
-    assert 0.0 < infos[-1].recall_next <= 1e-3
-
-
 def test_gives_up_below_dt_min_with_the_last_good_time():
     toy = Toy(max_dt=1e-6, fail_after=0.3)
     with pytest.raises(SteppingError) as err:
