@@ -361,7 +361,7 @@ class QuasiStaticWithSnaps(Stepper):
         try:
             return self.qs.solve(t, dt)
         except (SolverError, FloatingPointError) as err:
-            failed = getattr(err, "iterations", 0)
+            failed = SolverError.iterations_of(err)
             if self.relax is not None and self._failed_at != t:  # cut a step back once before relaxing it: a hard
                 self._failed_at = t                               # step, not a snap, is cheaper so
                 raise

@@ -239,12 +239,12 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
         audit.load_state(state["ext"])
         effort.load_state(state["totals"])
         rows, fields_kept = json.loads(state["rows"]), int(state["fields_written"])
+        # a column added since the checkpoint was written was not recorded for its rows: NaN there, not a guess
+        rows = [{c: row.get(c, np.nan) for c in registry.columns} for row in rows]
         start = dict(t0=float(state["loop"]["t"]), dt0=float(state["loop"]["dt"]), n0=int(state["loop"]["n"]),
                      hold0=int(state["loop"].get("hold", 0)), recall0=float(state["loop"].get("recall", 0.0)))
         say(f"skinfem: resuming {out} from its checkpoint at step {start['n0']}, t = {start['t0']:.6g} s")
     columns = registry.columns
-    # a column added since the checkpoint was written was not recorded for its rows: NaN there, not a guess
-    rows = [{c: row.get(c, np.nan) for c in columns} for row in rows]
     history = History(out / "history.csv", columns, comm, rows) if out is not None else _Memory(columns)
     fields = Fields(out / "fields.xdmf", problem, fields_kept) if (out is not None and scene.output.xdmf) else None
     say(f"skinfem: {scene.skin.model} model, {dofs} DOFs, P{scene.mesh.degree}, {analysis}"

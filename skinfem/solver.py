@@ -108,6 +108,12 @@ class SolverError(RuntimeError):
         """The initial guess itself was outside the residual's domain (no Newton step was taken)."""
         return self.reason == "DIVERGED_FUNCTION_DOMAIN" and self.iterations == 0
 
+    @staticmethod
+    def iterations_of(err: Exception) -> int:
+        """The Newton iterations a failed attempt made: a SolverError's count; 0 for an arithmetic fault (a
+        FloatingPointError carries none)."""
+        return err.iterations if isinstance(err, SolverError) else 0
+
 
 @dataclass
 class SolveStats:

@@ -149,7 +149,7 @@ class Stepper(ABC):
                     if constraint is not None:
                         constraint.restore()
                     cutbacks += 1
-                    failed += err.iterations if isinstance(err, SolverError) else 0
+                    failed += SolverError.iterations_of(err)
                     tried, step = step, step * control.cut
                     if control.recall and cutbacks == 2 and recalled > 0.0:
                         step = min(step, recalled)
