@@ -213,6 +213,10 @@ class Skin(_Strict):
     """Model kind: 'axisymmetric' (r-z), 'plane-strain' (a blade), 'quarter' or 'half' (3D)."""
     radius_mm: float = Field(default=0.3, gt=0.0, le=50.0)
     """Radius of the skin cylinder (mm), or half-width of the plane-strain slab."""
+    sides: Literal["fixed", "sliding"] = "fixed"
+    """The lateral side's support: 'fixed' (no displacement, the paper's cylinder) or 'sliding' (no displacement
+    normal to the side, free along it: a symmetry plane, as midway between the needles of an array; plane strain and
+    axisymmetry, whose side is a plane or a cylinder about the axis of one displacement component)."""
     layer_set: str | None = None
     """A named layer set of the skin library (skinfem.skins: 'paper', 'forearm') instead of layers."""
     layers: list[Layer] = Field(default_factory=_paper_layers, min_length=1, max_length=8)
@@ -701,6 +705,9 @@ class Scene(_Strict):
             raise ValueError(f"motion: final tip travel {end_travel:.4g} mm must be < needle.length_mm = "
                              f"{needle.length_mm} (the needle's base would enter the skin; needle.backing_radius_mm "
                              f"models the patch backing that meets it)")
+        if skin.sides == "sliding" and skin.dim == 3:
+            raise ValueError(f"skin.sides = 'sliding' with skin.model = {skin.model!r}: allowed in 'axisymmetric' and "
+                             "'plane-strain' (the 3D side is a cylinder, not a plane of one displacement component)")
         if needle.base_radius_mm >= skin.radius_mm:
             raise ValueError(f"needle.base_radius_mm = {needle.base_radius_mm} must be < skin.radius_mm = "
                              f"{skin.radius_mm}")
