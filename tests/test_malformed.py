@@ -90,6 +90,8 @@ DICTS = [
     ({"solver": {"dt_min_s": 0.0}}, ["solver.dt_min_s = 0.0", "greater than or equal to 1e-15"]),
     ({"motion": {"drive": "impact", "final_time_s": 1e-4, "needle_mass_mg": 1e9}},
      ["motion.needle_mass_mg = 1000000000.0", "less than or equal"]),
+    ({"skin": {"model": "quarter", "sides": "sliding"}}, ["skin.sides = 'sliding'", "'quarter'", "'axisymmetric'"]),
+    ({"skin": {"sides": "clamped"}}, ["skin.sides = 'clamped'", "'fixed'", "'sliding'"]),
     ({"skin": {"model": "quarter"}, "cohesive": {"enabled": True, "mechanism": "consumed-core", "planes": 2}},
      ["cohesive.planes = 2", "not on a consumed core"]),
     # a field of the other drive: an impact's mass on a prescribed motion, a prescribed speed on an impact
