@@ -18,9 +18,11 @@ def warnings(scene) -> list[str]:
     reach = DOMAIN_FACTOR * (max(travel, 0.0) + contact)
     if scene.skin.radius_mm < reach:
         out.append(f"skin.radius_mm = {scene.skin.radius_mm} is less than {DOMAIN_FACTOR:g} x (final travel + contact "
-                   f"radius) = {reach:.3g} mm: the fixed sides may stiffen the skin. Measured: a cone "
-                   "with a 150 um base punctured at 110, 147 and 164 um of travel with skin radii of 0.3, 0.6 and "
-                   "1.0 mm, its force at 300 um falling 34.8 -> 23.6 -> 20.4 mN; compare two radii")
+                   f"radius) = {reach:.3g} mm: its {scene.skin.sides} side may change the answer. Measured: a "
+                   "cone with a 150 um base punctured at 110, 147 and 164 um of travel with skin radii of 0.3, 0.6 "
+                   "and 1.0 mm, its force at 300 um falling 34.8 -> 23.6 -> 20.4 mN; the paper's needle deep in the "
+                   "forearm skin at 600 um 223 -> 147 -> 106 mN with radii of 0.6, 1.2 and 2.4 mm; compare two "
+                   "radii, or model what holds the skin there (docs/howto.md)")
     return out
 
 
