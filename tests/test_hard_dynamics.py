@@ -63,3 +63,23 @@ def test_a_pierced_contact_stops_the_run_with_its_reason():
     assert "the needle pierced the contact surface" in msg and "penetration" in msg
     assert result.rows and result.rows[-1]["max_penetration_mm"] > 0.25 * 0.02
     assert all(r["max_penetration_mm"] <= 0.25 * 0.02 for r in result.rows[:-1])
+
+
+@pytest.mark.parametrize("enforcement", ["penalty", "augmented-lagrangian"])
+def test_the_pierced_contact_names_the_remedy_the_scene_has_not_taken(enforcement):
+    """The stop's remedy is one the scene has not taken: augmented Lagrangian for a penalty, a finer mesh where
+    the augmented-Lagrangian updates did not close the gap."""
+    from types import SimpleNamespace
+
+    from skinfem.scene import load_scene
+    from skinfem.simulation import check_state
+    from skinfem.stepping import SteppingError
+
+    scene = load_scene(None, [f'contact.enforcement="{enforcement}"'])
+    row = dict(max_penetration_mm=0.3 * scene.needle.tip_radius_mm, energy_residual_mJ=0.0, kinetic_energy_mJ=0.0)
+    with pytest.raises(SteppingError) as err:
+        check_state(row, scene, False, SimpleNamespace(time=0.1, dt=0.01), 1.0, where=(0.0, -0.15))
+    msg = str(err.value)
+    assert "pierced the contact surface at the node (0, -150) um" in msg
+    assert ("enforce the contact by contact.enforcement = 'augmented-lagrangian'" in msg) == (enforcement == "penalty")
+    assert ("refine the mesh there" in msg) == (enforcement != "penalty")
