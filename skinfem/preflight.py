@@ -4,12 +4,13 @@
 from __future__ import annotations
 
 from . import cost
-from .scene import SceneError
+from .scene import BULK_TO_SHEAR, SceneError
 from .solver import check_petsc_options
 
 
 def warnings(scene) -> list[str]:
-    """What a scene may get wrong without being invalid: a skin domain small for the needle."""
+    """What a scene may get wrong without being invalid: a skin domain small for the needle; a sliding side over
+    layers left at the default compressibility."""
     from .needle import make_needle
 
     out = []
@@ -23,6 +24,13 @@ def warnings(scene) -> list[str]:
                    "and 1.0 mm, its force at 300 um falling 34.8 -> 23.6 -> 20.4 mN; the paper's needle deep in the "
                    "forearm skin at 600 um 223 -> 147 -> 106 mN with radii of 0.6, 1.2 and 2.4 mm; compare two "
                    "radii, or model what holds the skin there (docs/howto.md)")
+    default_kappa = [layer.name for layer in scene.skin.layers if layer.bulk_modulus_MPa is None]
+    if scene.skin.sides == "sliding" and default_kappa:
+        out.append(f"skin.sides = 'sliding' with the default bulk modulus ({BULK_TO_SHEAR:g} x the shear modulus, "
+                   f"nu = 0.475) in {', '.join(default_kappa)}: held only by its sides' symmetry, the column of skin "
+                   "can sink by compressing them. Measured: the paper's needle deep in the forearm skin punctured at "
+                   "296 um of travel with the hypodermis at 20 x, at 84 um at 500 x (nu = 0.499); tissue is nearly "
+                   "incompressible over an insertion: set skin.layers.N.bulk_modulus_MPa")
     return out
 
 

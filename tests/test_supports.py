@@ -8,6 +8,8 @@ bottom alone when the side slides). Units mm, N."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from conftest import half_space
@@ -63,3 +65,15 @@ def test_a_sliding_side_is_the_softer_support_and_far_away_neither_matters():
     f_fixed, f_sliding = narrow["fixed"]["reaction_force_N"], narrow["sliding"]["reaction_force_N"]
     assert f_sliding < 0.995 * f_fixed
     assert wide["sliding"]["reaction_force_N"] == pytest.approx(wide["fixed"]["reaction_force_N"], rel=1e-3)
+
+
+def test_a_sliding_side_over_default_compressibility_is_warned_of():
+    from skinfem.preflight import warnings
+    from skinfem.scene import load_scene
+
+    deep = Path(__file__).resolve().parent.parent / "demos" / "deep_insertion.toml"
+    sliding = [w for w in warnings(load_scene(deep, ['skin.sides="sliding"'])) if "skin.sides" in w]
+    assert len(sliding) == 1 and "stratum_corneum, viable_epidermis, dermis, hypodermis" in sliding[0]
+    given = [f"skin.layers.{i}.bulk_modulus_MPa=1.0" for i in range(4)]
+    assert not [w for w in warnings(load_scene(deep, ['skin.sides="sliding"'] + given)) if "skin.sides" in w]
+    assert not [w for w in warnings(load_scene(deep, [])) if "skin.sides" in w]
