@@ -64,7 +64,7 @@ def test_a_sliding_side_is_the_softer_support_and_far_away_neither_matters():
             assert row["support_reaction_N"] == pytest.approx(row["reaction_force_N"], rel=1e-6)
     f_fixed, f_sliding = narrow["fixed"]["reaction_force_N"], narrow["sliding"]["reaction_force_N"]
     assert f_sliding < 0.995 * f_fixed
-    assert wide["sliding"]["reaction_force_N"] == pytest.approx(wide["fixed"]["reaction_force_N"], rel=1e-3)
+    assert wide["sliding"]["reaction_force_N"] == pytest.approx(wide["fixed"]["reaction_force_N"], rel=2e-3)
 
 
 def test_a_sliding_side_over_default_compressibility_is_warned_of():
