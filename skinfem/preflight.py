@@ -22,8 +22,8 @@ def warnings(scene) -> list[str]:
                    f"radius) = {reach:.3g} mm: its {scene.skin.sides} side may change the answer. Measured: a "
                    "cone with a 150 um base punctured at 110, 147 and 164 um of travel with skin radii of 0.3, 0.6 "
                    "and 1.0 mm, its force at 300 um falling 34.8 -> 23.6 -> 20.4 mN; the paper's needle deep in the "
-                   "forearm skin at 600 um 223 -> 147 -> 106 mN with radii of 0.6, 1.2 and 2.4 mm; compare two "
-                   "radii, or model what holds the skin there (docs/howto.md)")
+                   "forearm skin at 600 um 223 -> 147 -> 106 -> 71 mN with radii of 0.6, 1.2, 2.4 and 4.8 mm; "
+                   "compare two radii, or model what holds the skin there (docs/howto.md)")
     default_kappa = [layer.name for layer in scene.skin.layers if layer.bulk_modulus_MPa is None]
     if scene.skin.sides == "sliding" and default_kappa:
         out.append(f"skin.sides = 'sliding' with the default bulk modulus ({BULK_TO_SHEAR:g} x the shear modulus, "
