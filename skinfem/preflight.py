@@ -26,10 +26,11 @@ def warnings(scene) -> list[str]:
                    "compare two radii, or model what holds the skin there (docs/howto.md)")
     default_kappa = [layer.name for layer in scene.skin.layers if layer.bulk_modulus_MPa is None]
     if scene.skin.sides == "sliding" and default_kappa:
+        nu = (3.0 * BULK_TO_SHEAR - 2.0) / (6.0 * BULK_TO_SHEAR + 2.0)  # Poisson's ratio of kappa/mu
         out.append(f"skin.sides = 'sliding' with the default bulk modulus ({BULK_TO_SHEAR:g} x the shear modulus, "
-                   f"nu = 0.475) in {', '.join(default_kappa)}: held only by its sides' symmetry, the column of skin "
-                   "can sink by compressing them. Measured: the paper's needle deep in the forearm skin punctured at "
-                   "296 um of travel with the hypodermis at 20 x, at 84 um at 500 x (nu = 0.499); tissue is nearly "
+                   f"nu = {nu:.3f}) in {', '.join(default_kappa)}: held only by its sides' symmetry, the column of "
+                   "skin can sink by compressing them. Measured: the paper's needle deep in the forearm skin punctured "
+                   "at 296 um of travel with the hypodermis at 20 x, at 84 um at 500 x (nu = 0.499); tissue is nearly "
                    "incompressible over an insertion: set skin.layers.N.bulk_modulus_MPa")
     return out
 

@@ -325,16 +325,15 @@ class Problem:
     def _boundary_conditions(self):
         ft, V, fdim = self.model.facet_tags, self.V, self.model.mesh.topology.dim - 1
         zero = np.zeros(self.gdim, dtype=dolfinx.default_scalar_type)
-        sides = [ft.find(FACETS["lateral"])] if self.scene.skin.sides == "fixed" else []
-        fixed = np.concatenate([ft.find(FACETS["bottom"]), *sides]).astype(np.int32)
+        sliding = self.scene.skin.sides == "sliding"
+        held = ("bottom",) if sliding else ("bottom", "lateral")
+        fixed = np.concatenate([ft.find(FACETS[n]) for n in held]).astype(np.int32)
         bcs = [dolfinx.fem.dirichletbc(zero, dolfinx.fem.locate_dofs_topological(V, fdim, fixed), V)]
-        if not sides:  # sliding: the normal (radial or x) component held, the side free along the axis
-            lateral, Vr = ft.find(FACETS["lateral"]).astype(np.int32), V.sub(0)
-            bcs.append(dolfinx.fem.dirichletbc(dolfinx.default_scalar_type(0.0),
-                                               dolfinx.fem.locate_dofs_topological(Vr, fdim, lateral), Vr))
         cracked = {c.name for c in self.cracks}
+        # one displacement component held: on the symmetry planes, and on a sliding side (its normal: r or x)
         for comp, names in ((0, ("sym_x", "crack_x")), (1, ("sym_y", "crack_y"))):
             present = [n for n in names if n in self.model.symmetry and n not in cracked]
+            present += ["lateral"] if sliding and comp == 0 else []
             if not present:
                 continue
             facets = np.concatenate([ft.find(FACETS[n]) for n in present]).astype(np.int32)

@@ -398,13 +398,13 @@ def check_state(row: dict, scene, viscous: bool, info, W: float, where=None) -> 
     msg = ""
     if row["max_penetration_mm"] > PIERCED * R:
         at = "" if where is None else f" at the node ({', '.join(f'{1e3 * c:.4g}' for c in where)}) um of the reference"
-        msg = (f"the needle pierced the contact surface{at}: penetration {row['max_penetration_mm'] * 1e3:.3g} um > "
-               f"{PIERCED:g} x tip radius (penalty {physics.penalty(scene):.3g} N/mm^3 too soft for the surface's "
-               f"deformation here; raise contact.penalty_factor, or "
-               + ("refine the mesh there: the augmented-Lagrangian updates (contact.enforcement) did not close the "
+        remedy = ("refine the mesh there: the augmented-Lagrangian updates (contact.enforcement) did not close the "
                   "gap at this penalty" if scene.contact.enforcement == "augmented-lagrangian" else
                   "enforce the contact by contact.enforcement = 'augmented-lagrangian': refining raises the penalty "
-                  "only as 1/h") + ")")
+                  "only as 1/h")
+        msg = (f"the needle pierced the contact surface{at}: penetration {row['max_penetration_mm'] * 1e3:.3g} um > "
+               f"{PIERCED:g} x tip radius (penalty {physics.penalty(scene):.3g} N/mm^3 too soft for the surface's "
+               f"deformation here; raise contact.penalty_factor, or {remedy})")
     if not viscous and W > 0 and row["energy_residual_mJ"] < -CREATED * W:
         msg = (f"energy created: residual {row['energy_residual_mJ']:.3g} mJ against the largest work {W:.3g} mJ "
                f"(kinetic {row['kinetic_energy_mJ']:.3g} mJ)")
