@@ -1,14 +1,18 @@
 # The README's commands. Each sets up the environment on first use (env/bootstrap: a cached Debian 13 root
 # where dolfinx >= 0.9 is not installed natively).
-.PHONY: demo test lint docs benchmark
+.PHONY: demo test test-all lint docs benchmark
 RUN := env/run
 
 # a blade punctures the paper's skin: force drop, crack, events, summary, pictures (about 40 s after set-up)
 demo:
 	$(RUN) python3 demos/puncture.py
 
-# lint first (seconds), then the suite
+# lint first (seconds), then the suite (what CI runs); test-all adds the heavy tier: second routes to results the
+# suite already checks (tests marked heavy)
 test: lint
+	$(RUN) python3 -m pytest -q -n 2 --dist loadgroup --durations=8 -m "not heavy" tests
+
+test-all: lint
 	$(RUN) python3 -m pytest -q -n 2 --dist loadgroup --durations=8 tests
 
 lint:

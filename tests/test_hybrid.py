@@ -32,7 +32,9 @@ def _run(analysis: str, snap: str = "inertia"):
     return plane_strain_puncture(H, f'solver.analysis="{analysis}"', f'solver.snap="{snap}"')[1]
 
 
-@pytest.mark.parametrize("snap", ["inertia", "relaxation", "dynamic-relaxation"])
+# the default crossing in make test; the other two (about 2.5 min of one worker) in make test-all
+@pytest.mark.parametrize("snap", [pytest.param("inertia", marks=pytest.mark.heavy),
+                                  pytest.param("relaxation", marks=pytest.mark.heavy), "dynamic-relaxation"])
 def test_hybrid_gives_the_dynamic_puncture(snap):
     dyn, hyb = _run("dynamic"), _run("hybrid", snap)
     kinds = [r["step_kind"] for r in hyb.rows]
