@@ -5,8 +5,9 @@ SKINFEM_PACKAGES="$SKINFEM_REPO/env/packages.txt"
 _pkg_hash=$(grep -v '^\s*#' "$SKINFEM_PACKAGES" | sed '/^\s*$/d' | sort | sha256sum | cut -c1-12)
 SKINFEM_CACHE="${SKINFEM_ENV_CACHE:-/var/cache/skinfem}"
 SKINFEM_ROOT="$SKINFEM_CACHE/trixie-$_pkg_hash"
-# ffcx/cffi JIT cache (kept across rebuilds of the root; mounted as ~/.cache inside it)
-SKINFEM_JIT_CACHE="$SKINFEM_CACHE/home-cache"
+# ffcx/cffi JIT cache (kept across rebuilds of the root; mounted as ~/.cache inside it); point it at an empty
+# folder to measure a cold start: SKINFEM_JIT_CACHE=/tmp/cold make test
+SKINFEM_JIT_CACHE="${SKINFEM_JIT_CACHE:-$SKINFEM_CACHE/home-cache}"
 
 skinfem_packages() { grep -v '^\s*#' "$SKINFEM_PACKAGES" | sed '/^\s*$/d' | tr '\n' ' '; }
 
