@@ -232,8 +232,9 @@ class SymmetryCrack:
         """The mode I law in forms (``self.mode``) and at the nodes (``self.mode_nodes``)."""
         uniform = not layer_laws or all((L.K, L.Tn, L.Gn) == (self.law.K, self.law.Tn, self.law.Gn)
                                         for _, L in layer_laws)
-        if uniform:
-            self.mode = self.mode_nodes = self.law.mode_one_law
+        if uniform:  # in forms its numbers as Constants: cracks that differ only in them share compiled kernels
+            law = self.mode_nodes = self.law.mode_one_law
+            self.mode = ModeOne(*(dolfinx.fem.Constant(self.Q.mesh, float(v)) for v in (law.K, law.Tn, law.Gn)))
             return
         bottoms = np.array([d for d, _ in layer_laws])
         idx = np.minimum(np.searchsorted(bottoms + 1e-9, -self.z), len(layer_laws) - 1)

@@ -27,9 +27,9 @@ from .needle import needle_coordinates, signed_distance
 
 @dataclass
 class PenaltyContact:
-    shape: Any  # a skinfem.needle shape
+    shape: Any  # a skinfem.needle.SymbolicNeedle: the needle's numbers as Constants
     kind: str  # 'axisymmetric', 'plane-strain' or '3d'
-    penalty: float  # N/mm^3
+    penalty: Any  # dolfinx Constant: k (N/mm^3); Constants, not numbers, so a scene's values share compiled forms
     tip_height: Any  # dolfinx Constant: current height of the needle tip (mm)
     multiplier: Any = None  # augmented Lagrangian: lambda (MPa), a nodal scalar Function; None: pure penalty
 

@@ -31,9 +31,10 @@ class CoulombFriction:
 
     def __init__(self, contact: PenaltyContact, coefficient: float, slip_mm: float, V, position, surface,
                  axis: int):
-        self.contact, self.mu, self.eps = contact, coefficient, slip_mm
-        self.position, self.surface, self.axis = position, surface, axis
+        self.contact, self.position, self.surface, self.axis = contact, position, surface, axis
         msh = V.mesh
+        # mu and eps as Constants: scenes that differ only in them share compiled kernels
+        self.mu, self.eps = dolfinx.fem.Constant(msh, float(coefficient)), dolfinx.fem.Constant(msh, float(slip_mm))
         self.u_n = dolfinx.fem.Function(V, name="friction_u_n")  # displacement of the last accepted state
         self.tip_n = dolfinx.fem.Constant(msh, float(contact.tip_height.value))  # its tip height (mm)
         self._next: tuple | None = None  # the accepted state, committed when the next step starts

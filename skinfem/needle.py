@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 from types import SimpleNamespace
 
+import dolfinx
 import numpy as np
 import ufl
 
@@ -37,13 +38,20 @@ class RoundedCone:
         d = math.hypot(Rb, L - R)
         return math.atan2(Rb, L - R) - math.asin(R / d)
 
-    def sdf(self, rho, zeta, ops=UFL, r2=None):
-        """Signed distance; ``r2`` (optional) is rho^2 computed without a square root."""
-        R, th = self.tip_radius, self.half_angle
+    def numbers(self) -> dict[str, float]:
+        """The numbers the signed distance reads: tip radius (mm), cosine and sine of the half-angle."""
+        th = self.half_angle
+        return dict(R=self.tip_radius, cos=math.cos(th), sin=math.sin(th))
+
+    def sdf(self, rho, zeta, ops=UFL, r2=None, k=None):
+        """Signed distance; ``r2`` (optional) is rho^2 computed without a square root; ``k``: :meth:`numbers` or
+        the same as dolfinx Constants (:class:`SymbolicNeedle`)."""
+        k = self.numbers() if k is None else k
+        R, c, s = k["R"], k["cos"], k["sin"]
         r2 = rho * rho if r2 is None else r2
         sphere = ops.sqrt(r2 + (zeta - R) ** 2) - R
-        flank = rho * math.cos(th) - (zeta - R) * math.sin(th) - R  # the tangent plane (line) of the flanks
-        in_cap = ops.lt(rho * math.sin(th) + (zeta - R) * math.cos(th), 0.0)
+        flank = rho * c - (zeta - R) * s - R  # the tangent plane (line) of the flanks
+        in_cap = ops.lt(rho * s + (zeta - R) * c, 0.0)
         return ops.where(in_cap, sphere, flank)
 
     def outline(self, n: int = 400) -> np.ndarray:
@@ -61,7 +69,7 @@ class RoundedCone:
             return math.sqrt(max(0.0, 2.0 * R * depth - depth * depth))
         return (depth - R) * math.tan(th) + R / math.cos(th)
 
-    def backing_gap(self, rho, zeta, ops=UFL):
+    def backing_gap(self, rho, zeta, ops=UFL, k=None):
         """No backing: None (see :class:`Backed`)."""
         return None
 
@@ -78,12 +86,17 @@ class Frustum:
     def half_angle(self) -> float:
         return math.atan2(self.base_radius - self.tip_radius, self.length)
 
-    def sdf(self, rho, zeta, ops=UFL, r2=None):
-        a, th = self.tip_radius, self.half_angle
-        flank = (rho - a) * math.cos(th) - zeta * math.sin(th)
+    def numbers(self) -> dict[str, float]:
+        """The numbers the signed distance reads: tip radius (mm), cosine and sine of the half-angle."""
+        th = self.half_angle
+        return dict(a=self.tip_radius, cos=math.cos(th), sin=math.sin(th))
+
+    def sdf(self, rho, zeta, ops=UFL, r2=None, k=None):
+        k = self.numbers() if k is None else k
+        a, c, s = k["a"], k["cos"], k["sin"]
+        flank = (rho - a) * c - zeta * s
         corner_dist = ops.sqrt((rho - a) ** 2 + zeta**2)
-        corner = ops.And(ops.gt(rho, a), ops.And(ops.lt(zeta, 0.0),
-                                                  ops.lt((rho - a) * math.sin(th) + zeta * math.cos(th), 0.0)))
+        corner = ops.And(ops.gt(rho, a), ops.And(ops.lt(zeta, 0.0), ops.lt((rho - a) * s + zeta * c, 0.0)))
         return ops.where(corner, corner_dist, ops.max(-zeta, flank))
 
     def outline(self, n: int = 400) -> np.ndarray:
@@ -95,7 +108,7 @@ class Frustum:
     def contact_radius_at(self, depth: float) -> float:
         return self.tip_radius + depth * math.tan(self.half_angle)
 
-    def backing_gap(self, rho, zeta, ops=UFL):
+    def backing_gap(self, rho, zeta, ops=UFL, k=None):
         """No backing: None (see :class:`Backed`)."""
         return None
 
@@ -118,16 +131,21 @@ class Backed:
     def tip_radius(self) -> float:
         return self.needle.tip_radius
 
-    def backing_gap(self, rho, zeta, ops=UFL):
+    def numbers(self) -> dict[str, float]:
+        """The needle's numbers, and the plate's height above the tip and radius (mm)."""
+        return dict(self.needle.numbers(), length=self.needle.length, plate=self.radius)
+
+    def backing_gap(self, rho, zeta, ops=UFL, k=None):
         """Signed distance from the plate (mm, > 0 outside): from its face below the disk, from its rim below and
         beside it, from the nearer of its face and side inside it."""
-        below, side = self.needle.length - zeta, rho - self.radius
+        k = self.numbers() if k is None else k
+        below, side = k["length"] - zeta, rho - k["plate"]
         rim = ops.sqrt(side**2 + below**2 + 1e-18)
         outside = ops.where(ops.lt(side, 0.0), below, rim)
         return ops.where(ops.gt(below, 0.0), outside, ops.max(below, side))
 
-    def sdf(self, rho, zeta, ops=UFL, r2=None):
-        return ops.min(self.needle.sdf(rho, zeta, ops=ops, r2=r2), self.backing_gap(rho, zeta, ops=ops))
+    def sdf(self, rho, zeta, ops=UFL, r2=None, k=None):
+        return ops.min(self.needle.sdf(rho, zeta, ops=ops, r2=r2, k=k), self.backing_gap(rho, zeta, ops=ops, k=k))
 
     def outline(self, n: int = 400) -> np.ndarray:
         return self.needle.outline(n)
@@ -137,6 +155,21 @@ class Backed:
 
 
 Shape = RoundedCone | Frustum | Backed
+
+
+class SymbolicNeedle:
+    """A shape whose signed distance reads its numbers as dolfinx Constants on ``msh``: the forms of every needle of
+    one kind (rounded cone, frustum, on a backing or not) are one compiled kernel, whatever its dimensions."""
+
+    def __init__(self, shape: Shape, msh):
+        self.shape = shape
+        self.k = {name: dolfinx.fem.Constant(msh, value) for name, value in shape.numbers().items()}
+
+    def sdf(self, rho, zeta, ops=UFL, r2=None):
+        return self.shape.sdf(rho, zeta, ops=ops, r2=r2, k=self.k)
+
+    def backing_gap(self, rho, zeta, ops=UFL):
+        return self.shape.backing_gap(rho, zeta, ops=ops, k=self.k)
 
 
 def make_needle(needle) -> Shape:

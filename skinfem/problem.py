@@ -22,7 +22,7 @@ from .kinematics import Kinematics
 from .material_points import MaterialPoints
 from .materials import cauchy_stress, isochoric_pk2, law_of
 from .mesh import FACETS, Model, layer_tag
-from .needle import make_needle
+from .needle import SymbolicNeedle, make_needle
 from .probes import NodeProbe
 from .viscoelastic import Viscoelasticity
 
@@ -48,6 +48,8 @@ class Problem:
         self.ds = ufl.Measure("ds", domain=msh, subdomain_data=model.facet_tags)
         self.layers = scene.skin.layers
         self.laws = [law_of(layer) for layer in self.layers]
+        # each layer's kappa (MPa) as a Constant: the forms of scenes that differ only in it are one compiled kernel
+        self.kappa = [dolfinx.fem.Constant(msh, float(layer.bulk_modulus)) for layer in self.layers]
         self.cracks = self._cracks()
         self.erosion = self._erosion()
         self.nodes = NodeProbe(self.V, model, self.shape, self.tip, self.erosion, scene.mesh.h_path,
@@ -55,7 +57,8 @@ class Problem:
         augmented = scene.contact.enforcement == "augmented-lagrangian"
         self.multiplier = (ContactMultiplier(self.V, physics.penalty(scene), physics.penetration_tolerance(scene),
                                              self.nodes.all_gaps, self.nodes.penetration) if augmented else None)
-        self.contact = PenaltyContact(self.shape, model.kind, physics.penalty(scene), self.tip,
+        self.contact = PenaltyContact(SymbolicNeedle(self.shape, msh), model.kind,
+                                      dolfinx.fem.Constant(msh, physics.penalty(scene)), self.tip,
                                       self.multiplier.field if self.multiplier is not None else None)
         self.visco = Viscoelasticity(self.layers, msh, self.q_dev)
         self.layer_of_cell = self._layer_of_cell()
@@ -112,7 +115,7 @@ class Problem:
         F = self.kin.F(self.u)
         density = []
         for i, layer in enumerate(self.layers):
-            W = self.laws[i].energy(F) + ogden.volumetric_energy(F, layer.bulk_modulus)
+            W = self.laws[i].energy(F) + ogden.volumetric_energy(F, self.kappa[i])
             density.append((layer_tag(i, True), W, physics.erosion_energy_density(self.scene, layer.name)))
         top = self.model.facet_tags.find(FACETS["top"])
         return CoreErosion(self.model.mesh, self.model.cell_tags, top, density, self.u, self.w,
@@ -180,13 +183,13 @@ class Problem:
             if self.erosion is not None:
                 U = self.erosion.living(U)
             total = U * self.w * self.dx(metadata={"quadrature_degree": self.q_vol})
-        for i, layer in enumerate(self.layers):
+        for i in range(len(self.layers)):
             W = self.isochoric_energy(i, F)
             prony = self.visco.layers.get(i) if viscous else None
             if prony is not None:
                 W = prony.step_energy(W, F)
             if merged:
-                W = W + ogden.volumetric_energy(F, layer.bulk_modulus)
+                W = W + ogden.volumetric_energy(F, self.kappa[i])
             if self.erosion is not None:
                 W = self.erosion.living(W)
             total += W * self.w * self.layer_dx(i, self.q_dev)
@@ -366,8 +369,8 @@ class Problem:
         the stress of the last accepted state (w must be the state the internal variables were updated with)."""
         F = self.kin.F(w)
         vms = []
-        for i, layer in enumerate(self.layers):
-            sigma = cauchy_stress(F, self.laws[i], layer.bulk_modulus)
+        for i in range(len(self.layers)):
+            sigma = cauchy_stress(F, self.laws[i], self.kappa[i])
             if (prony := self.visco.layers.get(i)) is not None:
                 dS = prony.viscous_pk2() - (1.0 - prony.g_inf) * isochoric_pk2(F, self.laws[i])
                 sigma = sigma + F * dS * F.T / ufl.det(F)
