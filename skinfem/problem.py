@@ -55,11 +55,11 @@ class Problem:
         self.nodes = NodeProbe(self.V, model, self.shape, self.tip, self.erosion, scene.mesh.h_path,
                                scene.needle.tip_radius_mm)
         augmented = scene.contact.enforcement == "augmented-lagrangian"
-        self.multiplier = (ContactMultiplier(self.V, physics.penalty(scene), physics.penetration_tolerance(scene),
-                                             self.nodes.all_gaps, self.nodes.penetration) if augmented else None)
-        self.contact = PenaltyContact(SymbolicNeedle(self.shape, msh), model.kind,
-                                      dolfinx.fem.Constant(msh, physics.penalty(scene)), self.tip,
-                                      self.multiplier.field if self.multiplier is not None else None)
+        k = physics.penalty(scene)  # N/mm^3
+        self.multiplier = (ContactMultiplier(self.V, k, physics.penetration_tolerance(scene), self.nodes.all_gaps,
+                                             self.nodes.penetration) if augmented else None)
+        self.contact = PenaltyContact(SymbolicNeedle(self.shape, msh), model.kind, dolfinx.fem.Constant(msh, k),
+                                      self.tip, self.multiplier.field if self.multiplier is not None else None)
         self.visco = Viscoelasticity(self.layers, msh, self.q_dev)
         self.layer_of_cell = self._layer_of_cell()
         self.points = (MaterialPoints(msh, self.layer_of_cell, self.layers, self.q_dev)

@@ -7,6 +7,7 @@ other kernels, and the numbers still act: the same kernels give another energy."
 from __future__ import annotations
 
 import pytest
+import ufl
 from mpi4py import MPI
 
 from skinfem import mesh as meshing
@@ -27,8 +28,6 @@ def _forms(overrides: list[str]):
     scene = load_scene(None, BASE + overrides)
     problem = Problem(scene, meshing.build(scene, MPI.COMM_WORLD))
     problem.tip.value = -0.01
-    import ufl
-
     v = ufl.TestFunction(problem.V)
     return compile_form(problem.energy(problem.u)), compile_form(problem.work(problem.u, v))
 
