@@ -2,6 +2,7 @@
 # where dolfinx >= 0.9 is not installed natively).
 .PHONY: demo test test-all lint docs benchmark
 RUN := env/run
+PYTEST := $(RUN) python3 -m pytest -q -n 2 --dist loadgroup --durations=8
 
 # a blade punctures the paper's skin: force drop, crack, events, summary, pictures (about 40 s after set-up)
 demo:
@@ -10,10 +11,10 @@ demo:
 # lint first (seconds), then the suite (what CI runs); test-all adds the heavy tier: second routes to results the
 # suite already checks (tests marked heavy)
 test: lint
-	$(RUN) python3 -m pytest -q -n 2 --dist loadgroup --durations=8 -m "not heavy" tests
+	$(PYTEST) -m "not heavy" tests
 
 test-all: lint
-	$(RUN) python3 -m pytest -q -n 2 --dist loadgroup --durations=8 tests
+	$(PYTEST) tests
 
 lint:
 	$(RUN) python3 -m flake8 skinfem tests benchmarks demos meshes docs

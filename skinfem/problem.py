@@ -48,8 +48,13 @@ class Problem:
         self.ds = ufl.Measure("ds", domain=msh, subdomain_data=model.facet_tags)
         self.layers = scene.skin.layers
         self.laws = [law_of(layer) for layer in self.layers]
-        # each layer's kappa (MPa) as a Constant: the forms of scenes that differ only in it are one compiled kernel
-        self.kappa = [dolfinx.fem.Constant(msh, float(layer.bulk_modulus)) for layer in self.layers]
+        self.layer_of_cell = self._layer_of_cell()
+        self.points = (MaterialPoints(msh, self.layer_of_cell, self.layers, self.q_dev)
+                       if scene.mesh.ogden_evaluation == "pointwise" else None)
+        # kappa (MPa), DG0: data, not a literal, so that scenes that differ only in it share compiled kernels
+        self.bulk_modulus = self._cellwise([layer.bulk_modulus for layer in self.layers])
+        self.shear_modulus = self._cellwise([law.shear_modulus for law in self.laws])  # mu (MPa), DG0
+        self.density = self._cellwise([layer.density_t_per_mm3 for layer in self.layers])  # rho (t/mm^3), DG0
         self.cracks = self._cracks()
         self.erosion = self._erosion()
         self.nodes = NodeProbe(self.V, model, self.shape, self.tip, self.erosion, scene.mesh.h_path,
@@ -61,12 +66,6 @@ class Problem:
         self.contact = PenaltyContact(SymbolicNeedle(self.shape, msh), model.kind, dolfinx.fem.Constant(msh, k),
                                       self.tip, self.multiplier.field if self.multiplier is not None else None)
         self.visco = Viscoelasticity(self.layers, msh, self.q_dev)
-        self.layer_of_cell = self._layer_of_cell()
-        self.points = (MaterialPoints(msh, self.layer_of_cell, self.layers, self.q_dev)
-                       if scene.mesh.ogden_evaluation == "pointwise" else None)
-        self.bulk_modulus = self._cellwise([layer.bulk_modulus for layer in self.layers])  # kappa (MPa), DG0
-        self.shear_modulus = self._cellwise([law.shear_modulus for law in self.laws])  # mu (MPa), DG0
-        self.density = self._cellwise([layer.density_t_per_mm3 for layer in self.layers])  # rho (t/mm^3), DG0
         self._t_state = self._t_eval = 0.0  # time (s) of the last accepted state, and of the next evaluation
         # Contact acts on the top surface and on the crack faces as they open; on the crack faces with the
         # cohesive law's nodal rule (dolfinx 0.9 drops one of two integrals over the same facets that use
@@ -115,7 +114,7 @@ class Problem:
         F = self.kin.F(self.u)
         density = []
         for i, layer in enumerate(self.layers):
-            W = self.laws[i].energy(F) + ogden.volumetric_energy(F, self.kappa[i])
+            W = self.laws[i].energy(F) + ogden.volumetric_energy(F, self.bulk_modulus)
             density.append((layer_tag(i, True), W, physics.erosion_energy_density(self.scene, layer.name)))
         top = self.model.facet_tags.find(FACETS["top"])
         return CoreErosion(self.model.mesh, self.model.cell_tags, top, density, self.u, self.w,
@@ -189,7 +188,7 @@ class Problem:
             if prony is not None:
                 W = prony.step_energy(W, F)
             if merged:
-                W = W + ogden.volumetric_energy(F, self.kappa[i])
+                W = W + ogden.volumetric_energy(F, self.bulk_modulus)
             if self.erosion is not None:
                 W = self.erosion.living(W)
             total += W * self.w * self.layer_dx(i, self.q_dev)
@@ -370,7 +369,7 @@ class Problem:
         F = self.kin.F(w)
         vms = []
         for i in range(len(self.layers)):
-            sigma = cauchy_stress(F, self.laws[i], self.kappa[i])
+            sigma = cauchy_stress(F, self.laws[i], self.bulk_modulus)
             if (prony := self.visco.layers.get(i)) is not None:
                 dS = prony.viscous_pk2() - (1.0 - prony.g_inf) * isochoric_pk2(F, self.laws[i])
                 sigma = sigma + F * dS * F.T / ufl.det(F)
