@@ -12,8 +12,11 @@ from __future__ import annotations
 
 import csv
 import itertools
+import os
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -85,7 +88,15 @@ def run(scene_path, overrides: list[str], grid_items: list[str], out: Path, jobs
             cmd = [*pre, sys.executable, "-m", "skinfem", "run", *args, *sum((["--set", s] for s in sets[name]), []),
                    "--out", str(folder), "--overwrite", "--quiet"]
         t0 = time.perf_counter()
-        p = subprocess.run(cmd, capture_output=True, text=True)
+        # Open MPI names its session folder by mpirun's process id and refuses one left by a killed run under that
+        # id: each point's mpirun gets a fresh one, removed after
+        session = tempfile.mkdtemp(prefix="skinfem-mpi") if ranks > 1 else None
+        try:
+            p = subprocess.run(cmd, capture_output=True, text=True,
+                               env=None if session is None else {**os.environ, "TMPDIR": session})
+        finally:
+            if session is not None:
+                shutil.rmtree(session, ignore_errors=True)
         status = "completed" if p.returncode == 0 else (p.stderr.strip().splitlines() or ["failed"])[-1][:200]
         log(f"skinfem sweep: {name}: {status} ({time.perf_counter() - t0:.0f} s)")
         return {**row, "status": status, **(_results(folder) if (folder / "history.csv").is_file() else {})}

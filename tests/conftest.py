@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import functools
 import math
+import shutil
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -101,6 +103,21 @@ def sneddon_sphere_force(layer, R: float, d: float) -> float:
 def flat_punch_force(layer, a: float, d: float) -> float:
     """Boussinesq/Sneddon rigid flat punch of radius a: F = 2 E* a d (N)."""
     return 2.0 * plane_strain_modulus(layer) * a * d
+
+
+@pytest.fixture(autouse=True)
+def mpi_session_folder(monkeypatch, tmp_path_factory):
+    """Each test's `mpirun` keeps Open MPI's session folder in a fresh folder of its own (TMPDIR), not in the shared
+    /tmp. Open MPI names that folder by mpirun's process id (``prterun.<host>.<pid>.<uid>``) and refuses to start
+    where it exists; a killed run leaves it behind (tests/test_resume.py kills runs on purpose), and with Linux's
+    default of 32 768 process ids a later mpirun, in the same suite or the next one, may be given the same id. The
+    folder's path is short: PMIx puts its sockets in it. This process's own temporary folders (pytest's, Python's)
+    are fixed first, so that they stay where they were."""
+    tmp_path_factory.getbasetemp()
+    folder = tempfile.mkdtemp(prefix="mpi", dir=tempfile.gettempdir())
+    monkeypatch.setenv("TMPDIR", folder)
+    yield
+    shutil.rmtree(folder, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")
