@@ -10,10 +10,13 @@ measured (``benchmarks/scaling.py solvers``, docs/benchmarks.md), so memory alon
 :mod:`skinfem.cost`'s estimate, against the memory the machine has free. The choice and its reason are logged and
 written to ``analysis.txt``.
 
-MUMPS' LU (friction) reads the Jacobian in PETSc's block storage (BAIJ, one block per pair of nodes): dolfinx
-inserts the element matrices into it in about half the time of the scalar AIJ storage and PETSc multiplies by it
-in about a third, for the same factors (measured: docs/benchmarks.md). MUMPS' Cholesky takes no BAIJ matrix, so
-the symmetric Jacobians stay in AIJ, as does any solver a scene names itself.
+The Jacobian is assembled in PETSc's block storage (BAIJ, one block per pair of nodes) for the factorisations:
+dolfinx inserts the element matrices into it in about half the time of the scalar AIJ storage, and PETSc
+multiplies by it (GMRES on a kept factorisation) in about a third. MUMPS' LU (friction) reads it as it is. MUMPS'
+Cholesky takes no BAIJ matrix: it reads a copy, the upper triangle of blocks (SBAIJ) on one rank and AIJ on more
+(PETSc 3.22 cannot copy a distributed BAIJ matrix to SBAIJ). The copy holds the same numbers; the factors are
+those of the AIJ Jacobian assembled directly (measured: docs/benchmarks.md). The iterative path, and any solver a
+scene names itself, assemble in AIJ.
 """
 
 from __future__ import annotations
@@ -52,9 +55,12 @@ class LinearSolver:
     options: dict = field(default_factory=dict)
     reuse: bool = False  # the factorisation (or multigrid hierarchy) kept across Newton iterations
     matrix_type: str = "aij"  # PETSc's storage of the Jacobian (``dolfinx.fem.petsc.create_matrix``)
+    factor_type: str = ""  # the storage of a copy that the factorisation reads ('sbaij', 'aij'); '': none
 
     def describe(self) -> str:
         blocks = ", the Jacobian stored in blocks of a node's components (BAIJ)" if self.matrix_type == "baij" else ""
+        if self.factor_type:
+            blocks += f", factorised from a copy in {self.factor_type.upper()}"
         kept = ("\n  the factorisation is kept as GMRES's preconditioner across Newton iterations (refactorised when "
                 "a solve needs more than solver.refactor_krylov iterations)" if self.reuse else "")
         return f"linear solver: {self.name}: {self.reason}{blocks}{kept}\n"
@@ -79,25 +85,25 @@ def free_disk_GB() -> float:
 
 def choose(requested: str, dofs: int, gdim: int, symmetric: bool, scene_options: dict,
            free_GB: float | None = None, factorisation: str = "every-iteration",
-           disk_GB: float | None = None) -> LinearSolver:
-    """The linear solver for a mesh of ``dofs`` DOFs in ``gdim`` dimensions: ``requested`` is the scene's
-    ``solver.linear_solver`` ('auto', 'direct' or 'iterative'), ``factorisation`` its ``solver.factorisation``;
-    PETSc options of the scene that name a KSP or PC type win over any choice. ``free_GB``, ``disk_GB``: the free
-    memory and disk (read from the machine when not given)."""
-    solver = _choose(requested, dofs, gdim, symmetric, scene_options, free_GB, disk_GB)
+           disk_GB: float | None = None, ranks: int = 1) -> LinearSolver:
+    """The linear solver for a mesh of ``dofs`` DOFs in ``gdim`` dimensions on ``ranks`` MPI ranks: ``requested``
+    is the scene's ``solver.linear_solver`` ('auto', 'direct' or 'iterative'), ``factorisation`` its
+    ``solver.factorisation``; PETSc options of the scene that name a KSP or PC type win over any choice.
+    ``free_GB``, ``disk_GB``: the free memory and disk (read from the machine when not given)."""
+    solver = _choose(requested, dofs, gdim, symmetric, scene_options, free_GB, disk_GB, ranks)
     reuse = factorisation == "reused" or (factorisation == "auto" and gdim == 3 and dofs >= REUSE_FROM_DOFS_3D)
     return replace(solver, reuse=reuse)
 
 
 def _choose(requested: str, dofs: int, gdim: int, symmetric: bool, scene_options: dict,
-            free_GB: float | None, disk_GB: float | None) -> LinearSolver:
+            free_GB: float | None, disk_GB: float | None, ranks: int) -> LinearSolver:
     direct, direct_options = f"MUMPS {'Cholesky' if symmetric else 'LU'}", ({} if symmetric else {"pc_type": "lu"})
-    storage = "aij" if symmetric else "baij"  # the factorisation's: LU reads blocks, Cholesky does not
+    copy = "" if not symmetric else "sbaij" if ranks == 1 else "aij"  # what Cholesky reads (module docstring)
     if "ksp_type" in scene_options or "pc_type" in scene_options:
         return LinearSolver("the scene's PETSc options", "solver.petsc_options names the Krylov method or the "
                             "preconditioner", direct_options)
     if requested == "direct":
-        return LinearSolver(direct, "requested by the scene", direct_options, matrix_type=storage)
+        return LinearSolver(direct, "requested by the scene", direct_options, matrix_type="baij", factor_type=copy)
     if requested == "iterative":
         return LinearSolver(ITERATIVE, "requested by the scene", iterative_options())
     memory = FACTOR_BYTES_PER_DOF[gdim] * dofs / 1e9
@@ -109,10 +115,10 @@ def _choose(requested: str, dofs: int, gdim: int, symmetric: bool, scene_options
         if OUT_OF_CORE_SHARE * memory <= MEMORY_SHARE * free and memory <= MEMORY_SHARE * disk:
             return LinearSolver(f"{direct}, out of core", f"chosen automatically: {too_big}; out of core about "
                                 f"{OUT_OF_CORE_SHARE * memory:.3g} GB, its factors on disk ({disk:.3g} GB free)",
-                                {**direct_options, "mat_mumps_icntl_22": 1}, matrix_type=storage)
+                                {**direct_options, "mat_mumps_icntl_22": 1}, matrix_type="baij", factor_type=copy)
         return LinearSolver(ITERATIVE, f"chosen automatically: {too_big}, and out of core "
                             f"{OUT_OF_CORE_SHARE * memory:.3g} GB with {disk:.3g} GB of disk free",
                             iterative_options())
     return LinearSolver(direct, f"chosen automatically: {dofs} DOFs, a factorisation of about {memory:.3g} GB"
                         + (f" of the {free:.3g} GB free" if free is not None else ""), direct_options,
-                        matrix_type=storage)
+                        matrix_type="baij", factor_type=copy)

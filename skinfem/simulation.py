@@ -140,7 +140,8 @@ def _steppers(scene, problem, analysis: str, linear_solver: linear.LinearSolver,
     options = {**linear_solver.options, **sv.petsc_options}  # with friction the choice is LU or GMRES
     kw = dict(solver_options=options, rtol=sv.rtol, atol=sv.atol, max_it=sv.max_iterations,
               refactor_krylov=sv.refactor_krylov if linear_solver.reuse else None,
-              matrix_type=linear_solver.matrix_type, stall_iterations=sv.stall_iterations,
+              matrix_type=linear_solver.matrix_type,
+              factor_type=linear_solver.factor_type, stall_iterations=sv.stall_iterations,
               work=problem.work, history=problem.update_history)
     if analysis in ("quasi-static", "hybrid"):
         static = QuasiStatic(problem.u, problem.energy, problem.bcs, problem.set_time, load=motion.travel, **kw)
@@ -205,7 +206,8 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     motion = scene.motion
     analysis = regime.analysis
     linear_solver = linear.choose(scene.solver.linear_solver, dofs, problem.gdim, problem.symmetric,
-                                  dict(scene.solver.petsc_options), factorisation=scene.solver.factorisation)
+                                  dict(scene.solver.petsc_options), factorisation=scene.solver.factorisation,
+                                  ranks=comm.size)
     say("skinfem: " + linear_solver.describe().rstrip())
     if out is not None and not resume:
         _on_every_rank(comm, lambda: _append(out / "analysis.txt", linear_solver.describe()), rank0=True)

@@ -130,11 +130,12 @@ class NonlinearSolver:
     def __init__(self, F, J, u: dolfinx.fem.Function, bcs, options: dict | None = None,
                  rtol: float = 1e-9, atol: float = 1e-10, max_it: int = 25, prefix: str | None = None,
                  form_options: dict | None = None, refactor_krylov: int | None = None, matrix_type: str = "aij",
-                 stall_iterations: int = 0):
+                 factor_type: str = "", stall_iterations: int = 0):
         """``refactor_krylov``: None factorises every Jacobian (a direct solve); a number keeps the last
         factorisation as GMRES's preconditioner until a linear solve needs more Krylov iterations than that (or
         fails, or a Newton solve fails), and factorises the next Jacobian then. ``matrix_type``: PETSc's storage
-        of the Jacobian ('aij', or 'baij' for a factorisation that reads blocks: :mod:`skinfem.linear`).
+        of the Jacobian ('aij' or 'baij'); ``factor_type``: that of a copy of it, ``P``, that the factorisation
+        reads ('sbaij': the upper triangle of blocks, or 'aij'; '': none, ``P`` is the Jacobian; :mod:`skinfem.linear`).
         ``stall_iterations``: a solve whose residual norm has not halved over that many iterations is given up as
         failed (0: only the budget ``max_it`` ends one)."""
         fo = form_options or {}
@@ -146,6 +147,13 @@ class NonlinearSolver:
         self.J = compile_form(J, fo.get("jit"))
         self.b = dolfinx.fem.petsc.create_vector(self.F)
         self.A = dolfinx.fem.petsc.create_matrix(self.J, matrix_type)
+        self.P = self.A  # the matrix the preconditioner (the factorisation) is built from
+        self.factor_type = factor_type
+        if factor_type:
+            # the structure (dolfinx leaves a new matrix without any) for the copy's; the values are replaced later
+            dolfinx.fem.petsc.assemble_matrix(self.A, self.J, bcs=self.bcs)
+            self.A.assemble()
+            self.P = self.A.convert(factor_type, out=PETSc.Mat())  # a copy (without ``out``: in place)
         self.x = u.x.petsc_vec.copy()
         comm = u.function_space.mesh.comm
         self.snes = PETSc.SNES().create(comm)
@@ -164,10 +172,10 @@ class NonlinearSolver:
         if stall_iterations:
             self.snes.setConvergenceTest(self._converged)
         self.snes.setFunction(self._residual, self.b)
-        self.snes.setJacobian(self._jacobian, self.A)
+        self.snes.setJacobian(self._jacobian, self.A, self.P)
         self.snes.setFromOptions()
         self.snes.getKSP().setFromOptions()
-        _set_mumps_controls(self.snes.getKSP(), self.A, merged)
+        _set_mumps_controls(self.snes.getKSP(), self.A, self.P, merged)
         if refactor_krylov is not None:
             snes_set_lag_preconditioner(self.snes, -2, persists=True)
         for k in merged:
@@ -232,6 +240,8 @@ class NonlinearSolver:
 
     def _assemble_jacobian(self, snes, A):
         assemble_matrix(A, self.J, self.bcs)
+        if self.factor_type:
+            A.convert(self.factor_type, out=self.P)
         if self.refactor_krylov is None:
             return
         ksp = snes.getKSP()  # its last solve (the first Jacobian is factorised by the lag -2 set at start)
@@ -252,7 +262,7 @@ class NonlinearSolver:
         self.assemble_jacobian()
         du = self.b.duplicate()
         ksp = self.snes.getKSP()
-        ksp.setOperators(self.A)
+        ksp.setOperators(self.A, self.P)
         ksp.solve(self.b, du)
         decrement = 0.5 * self.b.dot(du)
         du.destroy()
@@ -321,18 +331,18 @@ class NonlinearSolver:
         return Worst(best[0], best[1], best[2])
 
     def destroy(self) -> None:
-        for obj in (self.snes, self.A, self.b, self.x):
+        for obj in (self.snes, self.A, self.b, self.x) + ((self.P,) if self.factor_type else ()):
             obj.destroy()
 
 
-def _set_mumps_controls(ksp: PETSc.KSP, A: PETSc.Mat, options: dict) -> None:
+def _set_mumps_controls(ksp: PETSc.KSP, A: PETSc.Mat, P: PETSc.Mat, options: dict) -> None:
     """MUMPS reads its ICNTL/CNTL options at the first factorisation, after a solver's options have left the database:
     they are set on the factor matrix here instead (MUMPS keeps them until then)."""
     controls = {k: v for k, v in options.items() if k.startswith(("mat_mumps_icntl_", "mat_mumps_cntl_"))}
     pc = ksp.getPC()
     if not controls or pc.getType() not in ("cholesky", "lu") or pc.getFactorSolverType() != "mumps":
         return
-    ksp.setOperators(A, A)
+    ksp.setOperators(A, P)
     pc.setFactorSetUpSolverType()
     F = pc.getFactorMatrix()
     for k, v in controls.items():

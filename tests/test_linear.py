@@ -1,7 +1,7 @@
 """The linear solver inside Newton (skinfem.linear): the automatic choice follows its stated rules (memory, the scene's
 own PETSc options), and the iterative path (GMRES + GAMG) gives the direct path's forces on a small
-3D quarter indentation (to the Newton tolerance), with the choice and its reason in analysis.txt; the LU path's
-block storage gives the scalar storage's run."""
+3D quarter indentation (to the Newton tolerance), with the choice and its reason in analysis.txt; the block
+storage of the Jacobian (LU and Cholesky) gives the scalar storage's run."""
 
 from __future__ import annotations
 
@@ -34,7 +34,13 @@ def test_choice_rules():
     assert linear.choose("direct", 1000, 3, False, {}).options == {"pc_type": "lu"}
     assert linear.choose("direct", 1000, 3, False, {}).matrix_type == "baij"
     assert linear.choose("auto", 1000, 2, False, {}, free_GB=1.9 * need, disk_GB=1e3).matrix_type == "baij"
-    assert linear.choose("direct", 1000, 3, True, {}).matrix_type == "aij"
+    # Cholesky reads a copy: the upper triangle of blocks on one rank, AIJ on more (skinfem.linear)
+    for ranks, copy in ((1, "sbaij"), (2, "aij")):
+        cholesky = linear.choose("direct", 1000, 3, True, {}, ranks=ranks)
+        assert (cholesky.matrix_type, cholesky.factor_type) == ("baij", copy)
+        lu = linear.choose("direct", 1000, 3, False, {}, ranks=ranks)
+        assert (lu.matrix_type, lu.factor_type) == ("baij", "")
+    assert linear.choose("iterative", 1000, 3, True, {}).factor_type == ""
     assert linear.choose("iterative", 1000, 3, False, {}).matrix_type == "aij"
     assert linear.choose("auto", 1000, 3, False, {"pc_type": "lu"}).matrix_type == "aij"
     # the factorisation is kept across Newton iterations in 3D from REUSE_FROM_DOFS_3D, or when asked
@@ -77,9 +83,11 @@ def test_iterative_and_reused_equal_direct(tmp_path):
             assert b["reaction_force_N"] == pytest.approx(a["reaction_force_N"], rel=1e-6, abs=1e-12)
 
 
-def test_block_storage_gives_the_same_friction_run(tmp_path, monkeypatch):
-    """With friction MUMPS' LU reads the Jacobian in blocks (BAIJ); the same LU on the scalar storage (AIJ, as for a
-    solver the scene names itself) gives the same history, in 2D and 3D."""
+@pytest.mark.parametrize("friction", [0.3, 0.0])
+def test_block_storage_gives_the_same_run(tmp_path, monkeypatch, friction):
+    """The Jacobian is assembled in blocks (BAIJ): with friction MUMPS' LU reads it as it is, without friction its
+    Cholesky reads the upper triangle of blocks (SBAIJ) copied from it. The same factorisation on the scalar storage
+    (AIJ, as for a solver the scene names itself) gives the same history, in 2D and 3D."""
     made = []  # the storage of every matrix the runs create
     create = dolfinx.fem.petsc.create_matrix
 
@@ -90,19 +98,21 @@ def test_block_storage_gives_the_same_friction_run(tmp_path, monkeypatch):
 
     monkeypatch.setattr(dolfinx.fem.petsc, "create_matrix", spy)
     cases = {"quarter": QUARTER, "plane strain": [*QUARTER[1:], 'skin.model="plane-strain"']}
+    factor, storage = ("lu", "(BAIJ)") if friction else ("cholesky", "(BAIJ), factorised from a copy in SBAIJ")
     for model, sets in cases.items():
-        sets = [*sets, "contact.friction_coefficient=0.3", 'solver.factorisation="every-iteration"']
-        own = {"pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
+        sets = [*sets, f"contact.friction_coefficient={friction}", 'solver.factorisation="every-iteration"']
+        own = {"pc_type": factor, "pc_factor_mat_solver_type": "mumps"}
         named = ", ".join(f'{k} = "{v}"' for k, v in own.items())
         runs = {}
         for how, extra in (("blocks", []), ("scalar", [f"solver.petsc_options={{{named}}}"])):
             made.clear()
             runs[how] = run(load_scene(None, sets + extra), tmp_path / f"{model}-{how}", log=lambda m: None)
             assert made and set(made) == ({"seqbaij"} if how == "blocks" else {"seqaij"}), (model, how, made)
-        assert "(BAIJ)" in (tmp_path / f"{model}-blocks" / "analysis.txt").read_text()
+        assert storage in (tmp_path / f"{model}-blocks" / "analysis.txt").read_text()
         assert "BAIJ" not in (tmp_path / f"{model}-scalar" / "analysis.txt").read_text()
         a, b = runs["blocks"], runs["scalar"]
         assert a.newton == b.newton and len(a.rows) == len(b.rows) > 2
-        assert max(abs(r["friction_force_N"]) for r in a.rows) > 0  # friction acted: the Jacobian is not symmetric
+        # friction acted (the Jacobian is not symmetric), or none did
+        assert (max(abs(r["friction_force_N"]) for r in a.rows) > 0) == (friction > 0)
         for x, y in zip(a.rows, b.rows):
             assert x["reaction_force_N"] == pytest.approx(y["reaction_force_N"], rel=1e-9, abs=1e-14), model
