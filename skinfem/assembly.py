@@ -71,6 +71,15 @@ def assemble_vector(b: PETSc.Vec, form) -> PETSc.Vec:
     return b
 
 
+def insert_structure(A: PETSc.Mat, form, bcs=()) -> PETSc.Mat:
+    """A new matrix of ``form`` given its nonzero structure, which dolfinx leaves empty until the first assembly (a
+    copy of A in another storage takes it from there): the form's element matrices inserted once, from the material
+    points as they stand. Their values mean nothing; :func:`assemble_matrix` replaces them."""
+    dolfinx.fem.petsc.assemble_matrix(A, form, bcs=list(bcs))
+    A.assemble()
+    return A
+
+
 def assemble_matrix(A: PETSc.Mat, form, bcs=()) -> PETSc.Mat:
     """A = the compiled bilinear form, with identity rows and columns on the Dirichlet dofs of ``bcs``."""
     _agreed(form.mesh.comm, lambda: refresh(form))  # (dolfinx's matrix assembly flushes: it communicates)

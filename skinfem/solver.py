@@ -16,7 +16,7 @@ import dolfinx.fem.petsc
 import numpy as np
 from petsc4py import PETSc
 
-from .assembly import assemble_matrix, assemble_vector, compile_form
+from .assembly import assemble_matrix, assemble_vector, compile_form, insert_structure
 from .compat import petsc_option_used, snes_set_function_domain_error, snes_set_lag_preconditioner
 
 _REASONS = {v: k for k, v in vars(PETSc.SNES.ConvergedReason).items() if isinstance(v, int)}
@@ -150,9 +150,7 @@ class NonlinearSolver:
         self.P = self.A  # the matrix the preconditioner (the factorisation) is built from
         self.factor_type = factor_type
         if factor_type:
-            # the structure (dolfinx leaves a new matrix without any) for the copy's; the values are replaced later
-            dolfinx.fem.petsc.assemble_matrix(self.A, self.J, bcs=self.bcs)
-            self.A.assemble()
+            insert_structure(self.A, self.J, self.bcs)  # for the copy's
             self.P = self.A.convert(factor_type, out=PETSc.Mat())  # a copy (without ``out``: in place)
         self.x = u.x.petsc_vec.copy()
         comm = u.function_space.mesh.comm
