@@ -11,12 +11,11 @@ measured (``benchmarks/scaling.py solvers``, docs/benchmarks.md), so memory alon
 written to ``analysis.txt``.
 
 The Jacobian is assembled in PETSc's block storage (BAIJ, one block per pair of nodes) for the factorisations:
-dolfinx inserts the element matrices into it in about half the time of the scalar AIJ storage, and PETSc
-multiplies by it (GMRES on a kept factorisation) in about a third. MUMPS' LU (friction) reads it as it is. MUMPS'
-Cholesky takes no BAIJ matrix: it reads a copy, the upper triangle of blocks (SBAIJ) on one rank and AIJ on more
-(PETSc 3.22 cannot copy a distributed BAIJ matrix to SBAIJ). The copy holds the same numbers; the factors are
-those of the AIJ Jacobian assembled directly (measured: docs/benchmarks.md). The iterative path, and any solver a
-scene names itself, assemble in AIJ.
+dolfinx inserts the element matrices a block at a time and PETSc multiplies by whole blocks (GMRES on a kept
+factorisation), both cheaper than in the scalar AIJ storage (docs/benchmarks.md). MUMPS' LU (friction) reads it
+as it is. MUMPS' Cholesky takes no BAIJ matrix: it reads a copy, the upper triangle of blocks (SBAIJ) on one rank
+and AIJ on more (PETSc 3.22 cannot copy a distributed BAIJ matrix to SBAIJ), with the same numbers, so the same
+factors. The iterative path, and any solver a scene names itself, assemble in AIJ.
 """
 
 from __future__ import annotations
