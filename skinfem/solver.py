@@ -20,6 +20,16 @@ from .assembly import assemble_matrix, assemble_vector, compile_form, insert_str
 from .compat import petsc_option_used, snes_set_function_domain_error, snes_set_lag_preconditioner
 
 _REASONS = {v: k for k, v in vars(PETSc.SNES.ConvergedReason).items() if isinstance(v, int)}
+_KSP_REASONS = {v: k for k, v in vars(PETSc.KSP.ConvergedReason).items() if isinstance(v, int)}
+#: MUMPS' error codes (INFOG(1) < 0) a scene's options or its size can cause, in words (MUMPS user guide, sec. 8)
+_MUMPS_ERRORS = {
+    -8: "its integer workspace was too small: raise solver.petsc_options mat_mumps_icntl_14 (extra workspace, %)",
+    -9: "its workspace was too small: raise solver.petsc_options mat_mumps_icntl_14 (extra workspace, %)",
+    -10: "the matrix is numerically singular",
+    -13: "a memory allocation failed: the machine ran out of memory",
+    -19: "the memory it may use (mat_mumps_icntl_23) is too small",
+    -40: "the matrix is not positive definite",
+}
 _counter = itertools.count()
 
 #: Defaults: Newton with backtracking line search and a direct solve (MUMPS). Scene options override them.
@@ -306,10 +316,23 @@ class NonlinearSolver:
         self.x.copy(self.u.x.petsc_vec)
         self.u.x.scatter_forward()
         name = "DIVERGED_STALL" if self._stalled else _REASONS.get(reason, str(reason))
+        if name == "DIVERGED_LINEAR_SOLVE":
+            name += self._linear_failure()
         if reason <= 0 or not np.isfinite(res):
             history = tuple(float(r) for r in self.snes.getConvergenceHistory()[0])
             raise SolverError(name, its, res, self._worst(), history, self.snes.getLinearSolveIterations())
         return SolveStats(its, self.snes.getLinearSolveIterations(), res, name)
+
+    def _linear_failure(self) -> str:
+        """Why the last linear solve failed: the Krylov method's reason and, from MUMPS, its error code."""
+        ksp = self.snes.getKSP()
+        text = f" (the linear solve: {_KSP_REASONS.get(ksp.getConvergedReason(), str(ksp.getConvergedReason()))}"
+        pc = ksp.getPC()
+        if pc.getType() in ("cholesky", "lu") and pc.getFactorSolverType() == "mumps":
+            info = pc.getFactorMatrix().getMumpsInfog(1)
+            if info < 0:
+                text += f"; MUMPS error INFOG(1) = {info}: " + _MUMPS_ERRORS.get(info, "see MUMPS' user guide")
+        return text + ")"
 
     def _worst(self) -> Worst:
         """Where the residual of the current iterate is largest (over all ranks)."""
