@@ -329,7 +329,10 @@ class NonlinearSolver:
         text = f" (the linear solve: {_KSP_REASONS.get(ksp.getConvergedReason(), str(ksp.getConvergedReason()))}"
         pc = ksp.getPC()
         if pc.getType() in ("cholesky", "lu") and pc.getFactorSolverType() == "mumps":
-            info = pc.getFactorMatrix().getMumpsInfog(1)
+            try:
+                info = pc.getFactorMatrix().getMumpsInfog(1)
+            except PETSc.Error:  # no factor matrix to ask: the reason above is all there is
+                info = 0
             if info < 0:
                 text += f"; MUMPS error INFOG(1) = {info}: " + _MUMPS_ERRORS.get(info, "see MUMPS' user guide")
         return text + ")"
