@@ -38,6 +38,7 @@ from skinfem.problem import Problem
 from skinfem.scene import load_scene
 from skinfem.simulation import run
 from skinfem.solver import rigid_body_modes
+from skinfem.sweep import mpirun_environment
 
 REPO = Path(__file__).resolve().parent.parent
 OUT = REPO / "benchmarks" / "output"
@@ -169,7 +170,8 @@ def ranks(refines: list[float], overrides: list[str]) -> None:
                                                                                   [])]
             if n > 1:
                 cmd = ["mpirun", "-n", str(n), *cmd]
-            p = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO)
+            with mpirun_environment(n) as env:
+                p = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, env=env)
             found = [line for line in p.stdout.splitlines() if line.startswith("{")]
             if p.returncode != 0 or not found:
                 raise SystemExit(f"{' '.join(cmd)} failed:\n{p.stdout[-2000:]}\n{p.stderr[-2000:]}")

@@ -18,7 +18,9 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 from pathlib import Path
 
 from .scene import SceneError, _parse_value, load_scene
@@ -61,6 +63,21 @@ def _finished(folder: Path) -> bool:
     return (folder / "summary.md").is_file()
 
 
+@contextmanager
+def mpirun_environment(ranks: int) -> Iterator[dict | None]:
+    """The environment of a child run on ``ranks`` ranks (None, the parent's, for a serial one). Open MPI names its
+    session folder by mpirun's process id and will not start where a killed run left one under that id, so each
+    mpirun gets a fresh TMPDIR, removed after."""
+    if ranks <= 1:
+        yield None
+        return
+    folder = tempfile.mkdtemp(prefix="skinfem-mpi")
+    try:
+        yield {**os.environ, "TMPDIR": folder}
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 def run(scene_path, overrides: list[str], grid_items: list[str], out: Path, jobs: int = 1, ranks: int = 1,
         log=print) -> list[dict]:
     """Run the sweep (see the module docstring); the table of its points."""
@@ -88,15 +105,8 @@ def run(scene_path, overrides: list[str], grid_items: list[str], out: Path, jobs
             cmd = [*pre, sys.executable, "-m", "skinfem", "run", *args, *sum((["--set", s] for s in sets[name]), []),
                    "--out", str(folder), "--overwrite", "--quiet"]
         t0 = time.perf_counter()
-        # Open MPI names its session folder by mpirun's process id and refuses one left by a killed run under that
-        # id: each point's mpirun gets a fresh one, removed after
-        session = tempfile.mkdtemp(prefix="skinfem-mpi") if ranks > 1 else None
-        try:
-            p = subprocess.run(cmd, capture_output=True, text=True,
-                               env=None if session is None else {**os.environ, "TMPDIR": session})
-        finally:
-            if session is not None:
-                shutil.rmtree(session, ignore_errors=True)
+        with mpirun_environment(ranks) as env:
+            p = subprocess.run(cmd, capture_output=True, text=True, env=env)
         status = "completed" if p.returncode == 0 else (p.stderr.strip().splitlines() or ["failed"])[-1][:200]
         log(f"skinfem sweep: {name}: {status} ({time.perf_counter() - t0:.0f} s)")
         return {**row, "status": status, **(_results(folder) if (folder / "history.csv").is_file() else {})}
