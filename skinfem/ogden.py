@@ -124,11 +124,11 @@ _PAIRS = ((0, 1), (0, 2), (1, 2))
 
 
 @numba.njit(cache=True, error_model="numpy")  # IEEE results (inf, nan), never a Python exception
-def _expm1_minus_x(y: float) -> float:
-    """exp(y) - 1 - y without cancellation for small y."""
+def _expm1_minus_x(y: float, expm1_y: float) -> float:
+    """exp(y) - 1 - y without cancellation for small y, given expm1_y = exp(y) - 1."""
     if abs(y) < 1e-3:
         return y * y * (0.5 + y * (1.0 / 6.0 + y * (1.0 / 24.0 + y / 120.0)))
-    return math.expm1(y) - y
+    return expm1_y - y
 
 
 @numba.njit(cache=True, error_model="numpy")  # IEEE results (inf, nan), never a Python exception
@@ -139,41 +139,65 @@ def _divided_power(x: float, y: float, t: float, p: float) -> float:
     return y ** (p - 1.0) * math.expm1(p * t) / math.expm1(t)
 
 
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _rotate(a, V, done, p: int, r: int) -> None:
+    """One Jacobi rotation in the (p, r) plane at every point not ``done``: a <- G^T a G, V <- V G, with G the
+    rotation that zeroes a[p, r]."""
+    for q in range(a.shape[0]):
+        if done[q]:
+            continue
+        apr = a[q, p, r]
+        if apr == 0.0:
+            continue
+        theta = (a[q, r, r] - a[q, p, p]) / (2.0 * apr)
+        if abs(theta) > 1e150:
+            t = 0.5 / theta
+        else:
+            t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + math.sqrt(theta * theta + 1.0))
+        c = 1.0 / math.sqrt(t * t + 1.0)
+        s = t * c
+        for k in range(3):
+            akp, akr = a[q, k, p], a[q, k, r]
+            a[q, k, p], a[q, k, r] = c * akp - s * akr, s * akp + c * akr
+        for k in range(3):
+            apk, ark = a[q, p, k], a[q, r, k]
+            a[q, p, k], a[q, r, k] = c * apk - s * ark, s * apk + c * ark
+        for k in range(3):
+            vkp, vkr = V[q, k, p], V[q, k, r]
+            V[q, k, p], V[q, k, r] = c * vkp - s * vkr, s * vkp + c * vkr
+
+
 @numba.njit(cache=True, error_model="numpy")  # IEEE results (inf, nan), never a Python exception
-def _symmetric_eigen(M, lam, V) -> None:
-    """Eigenvalues lam and eigenvectors (the columns of V) of the symmetric 3x3 M by cyclic Jacobi rotations
-    (small eigenvalues to full relative accuracy)."""
-    a = M.copy()
-    for i in range(3):
-        for j in range(3):
-            V[i, j] = 1.0 if i == j else 0.0
+def _symmetric_eigen(a, lam, V, done) -> None:
+    """Eigenvalues lam (n, 3) and eigenvectors (the columns of V (n, 3, 3)) of the symmetric 3x3 matrices a (n, 3, 3),
+    diagonalised in place, by cyclic Jacobi rotations (small eigenvalues to full relative accuracy). A point whose
+    ``done`` is True on entry is left alone. Each sweep visits every unconverged point before the next: the points'
+    rotations are independent, so the processor overlaps their long chains of divisions and square roots (the
+    arithmetic of each point is that of a point-by-point loop)."""
+    n = a.shape[0]
+    for q in range(n):
+        for i in range(3):
+            for j in range(3):
+                V[q, i, j] = 1.0 if i == j else 0.0
     for _ in range(30):
-        off = a[0, 1] ** 2 + a[0, 2] ** 2 + a[1, 2] ** 2
-        diag = a[0, 0] ** 2 + a[1, 1] ** 2 + a[2, 2] ** 2
-        if off <= 1e-36 * diag or off < 1e-300:
-            break
-        for p, q in _PAIRS:
-            apq = a[p, q]
-            if apq == 0.0:
+        left = 0
+        for q in range(n):
+            if done[q]:
                 continue
-            theta = (a[q, q] - a[p, p]) / (2.0 * apq)
-            if abs(theta) > 1e150:
-                t = 0.5 / theta
+            off = a[q, 0, 1] ** 2 + a[q, 0, 2] ** 2 + a[q, 1, 2] ** 2
+            diag = a[q, 0, 0] ** 2 + a[q, 1, 1] ** 2 + a[q, 2, 2] ** 2
+            if off <= 1e-36 * diag or off < 1e-300:
+                done[q] = True
             else:
-                t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + math.sqrt(theta * theta + 1.0))
-            c = 1.0 / math.sqrt(t * t + 1.0)
-            s = t * c
-            for k in range(3):
-                akp, akq = a[k, p], a[k, q]
-                a[k, p], a[k, q] = c * akp - s * akq, s * akp + c * akq
-            for k in range(3):
-                apk, aqk = a[p, k], a[q, k]
-                a[p, k], a[q, k] = c * apk - s * aqk, s * apk + c * aqk
-            for k in range(3):
-                vkp, vkq = V[k, p], V[k, q]
-                V[k, p], V[k, q] = c * vkp - s * vkq, s * vkp + c * vkq
-    for i in range(3):
-        lam[i] = a[i, i]
+                left += 1
+        if left == 0:
+            break
+        _rotate(a, V, done, 0, 1)
+        _rotate(a, V, done, 0, 2)
+        _rotate(a, V, done, 1, 2)
+    for q in range(n):
+        for i in range(3):
+            lam[q, i] = a[q, i, i]
 
 
 @numba.njit(cache=True, error_model="numpy")  # IEEE results (inf, nan), never a Python exception
@@ -204,28 +228,32 @@ def _stress(F, mu, alpha, W, P, D, V) -> None:
     """W, P at every point, and the spectral decomposition C - I = sum_a D_a V_a V_a that the tangent reuses
     (D = NaN where det F <= 0)."""
     n, m = F.shape[0], mu.shape[1]
-    M, N = np.empty((3, 3)), np.empty((3, 3))
-    delta, c, L, ell, E = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
-    dW, S = np.empty(3), np.empty((3, 3))
+    M, outside = np.empty((n, 3, 3)), np.empty(n, dtype=np.bool_)
     for q in range(n):
         Fq = F[q]
         J = (Fq[0, 0] * (Fq[1, 1] * Fq[2, 2] - Fq[1, 2] * Fq[2, 1])
              - Fq[0, 1] * (Fq[1, 0] * Fq[2, 2] - Fq[1, 2] * Fq[2, 0])
              + Fq[0, 2] * (Fq[1, 0] * Fq[2, 1] - Fq[1, 1] * Fq[2, 0]))
-        if not (J > 0.0) or not math.isfinite(J):
-            W[q] = np.nan
-            P[q, :, :] = np.nan
-            D[q, :] = np.nan
-            V[q, :, :] = np.nan
-            continue
+        outside[q] = not (J > 0.0) or not math.isfinite(J)
         for i in range(3):  # C - I = H + H^T + H^T H, H = F - I
             for j in range(3):
                 hh = 0.0
                 for k in range(3):
                     hh += (Fq[k, i] - (1.0 if k == i else 0.0)) * (Fq[k, j] - (1.0 if k == j else 0.0))
-                M[i, j] = Fq[i, j] + Fq[j, i] - (2.0 if i == j else 0.0) + hh
-        _symmetric_eigen(M, delta, N)
-        _logarithmic_strains(delta, c, L, ell)
+                M[q, i, j] = Fq[i, j] + Fq[j, i] - (2.0 if i == j else 0.0) + hh
+    done = outside.copy()
+    _symmetric_eigen(M, D, V, done)
+    c, L, ell, E = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    dW, S = np.empty(3), np.empty((3, 3))
+    for q in range(n):
+        if outside[q]:
+            W[q] = np.nan
+            P[q, :, :] = np.nan
+            D[q, :] = np.nan
+            V[q, :, :] = np.nan
+            continue
+        Fq, N = F[q], V[q]
+        _logarithmic_strains(D[q], c, L, ell)
         w = 0.0
         dW[:] = 0.0
         for t in range(m):
@@ -235,7 +263,7 @@ def _stress(F, mu, alpha, W, P, D, V) -> None:
             k = 2.0 * mu[q, t] / alpha[q, t] ** 2
             for a in range(3):
                 E[a] = math.expm1(e * ell[a])
-                w += k * _expm1_minus_x(e * ell[a])
+                w += k * _expm1_minus_x(e * ell[a], E[a])
             Em = (E[0] + E[1] + E[2]) / 3.0
             for a in range(3):
                 dW[a] += k * e * (E[a] - Em) / c[a]
@@ -247,8 +275,6 @@ def _stress(F, mu, alpha, W, P, D, V) -> None:
                 for k2 in range(3):
                     s += Fq[i, k2] * S[k2, j]
                 P[q, i, j] = s
-        D[q, :] = delta
-        V[q, :, :] = N
 
 
 @numba.njit(cache=True, error_model="numpy")  # IEEE results (inf, nan), never a Python exception

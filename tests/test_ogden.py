@@ -188,6 +188,22 @@ def test_pointwise_response_of_an_unrepresentable_stretch_is_nan_not_an_exceptio
     assert not (np.isfinite(W).all() and np.isfinite(P).all() and np.isfinite(A).all())
 
 
+def test_a_point_answers_the_same_alone_or_among_others():
+    """The eigen-decomposition sweeps all points together: a point's W, P and tangent must be those of the point
+    evaluated alone, to the bit, whatever its neighbours (converged sooner or later, outside the domain, NaN)."""
+    rng = np.random.default_rng(7)
+    F = np.concatenate([np.eye(3) + s * rng.normal(size=(20, 3, 3)) for s in (0.0, 1e-9, 1e-3, 0.3)])
+    F[[3, 17, 40]] = np.nan
+    F[[5, 60], 0, :] = 0.0  # det F = 0
+    F[[8, 70]] = np.diag([1.0, 1.0, -0.5])  # det F < 0
+    mu, alpha = np.tile([0.1, 0.02], (len(F), 1)), np.tile([9.0, -2.0], (len(F), 1))
+    together = ogden.isochoric_response(F, mu, alpha)
+    for q in range(len(F)):
+        alone = ogden.isochoric_response(F[q:q + 1], mu[q:q + 1], alpha[q:q + 1])
+        for a, b in zip(together, alone):
+            np.testing.assert_array_equal(a[q:q + 1], b)
+
+
 def test_symbolic_tangent_is_wrong_where_two_stretches_coincide():
     """Documents why the pointwise path is the default: at an exactly axisymmetric stretch (l, l, l3) the clamped
     arccos of the closed form leaves its tangent wrong (its stress is right); the pointwise tangent is not."""
