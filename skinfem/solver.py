@@ -22,6 +22,9 @@ from .compat import petsc_option_used, snes_set_function_domain_error, snes_set_
 _REASONS = {v: k for k, v in vars(PETSc.SNES.ConvergedReason).items() if isinstance(v, int)}
 _KSP_REASONS = {v: k for k, v in vars(PETSc.KSP.ConvergedReason).items() if isinstance(v, int)}
 #: MUMPS' error codes (INFOG(1) < 0) a scene's options or its size can cause, in words (MUMPS user guide, sec. 8)
+#: MUMPS errors of a resource (memory, workspace) that the matrix's size sets, not its values: a shorter step
+#: meets them again, so the stepper stops at once instead of cutting back.
+RESOURCE_ERRORS = frozenset((-8, -9, -13, -19))
 _MUMPS_ERRORS = {
     -8: "its integer workspace was too small: raise solver.petsc_options mat_mumps_icntl_14 (extra workspace, %)",
     -9: "its workspace was too small: raise solver.petsc_options mat_mumps_icntl_14 (extra workspace, %)",
@@ -99,12 +102,13 @@ class SolverError(RuntimeError):
     known) the node where the residual of the last iterate is largest."""
 
     def __init__(self, reason: str, iterations: int, residual: float, worst: Worst | None = None,
-                 history: tuple[float, ...] = (), krylov: int = 0):
+                 history: tuple[float, ...] = (), krylov: int = 0, step_independent: bool = False):
         where = f"; {worst}" if worst is not None else ""
         super().__init__(f"SNES diverged: {reason} after {iterations} Newton iterations (|F| = {residual:.3e}){where}")
         self.reason, self.iterations, self.residual, self.worst = reason, iterations, residual, worst
         self.history = history  # |F| (N) at the start and after each Newton iteration
         self.krylov = krylov
+        self.step_independent = step_independent  # a shorter step meets the same failure (the linear solver's memory)
 
     def path(self) -> str:
         """How |F| went: its first, smallest and last values."""
@@ -123,6 +127,11 @@ class SolverError(RuntimeError):
         """The Newton iterations a failed attempt made: a SolverError's count; 0 for an arithmetic fault (a
         FloatingPointError carries none)."""
         return err.iterations if isinstance(err, SolverError) else 0
+
+    @staticmethod
+    def step_independent_of(err: Exception) -> bool:
+        """Whether a failed attempt would fail the same with any shorter step (a SolverError that says so)."""
+        return err.step_independent if isinstance(err, SolverError) else False
 
 
 @dataclass
@@ -316,15 +325,19 @@ class NonlinearSolver:
         self.x.copy(self.u.x.petsc_vec)
         self.u.x.scatter_forward()
         name = "DIVERGED_STALL" if self._stalled else _REASONS.get(reason, str(reason))
+        mumps = 0
         if name == "DIVERGED_LINEAR_SOLVE":
-            name += self._linear_failure()
+            text, mumps = self._linear_failure()
+            name += text
         if reason <= 0 or not np.isfinite(res):
             history = tuple(float(r) for r in self.snes.getConvergenceHistory()[0])
-            raise SolverError(name, its, res, self._worst(), history, self.snes.getLinearSolveIterations())
+            raise SolverError(name, its, res, self._worst(), history, self.snes.getLinearSolveIterations(),
+                              step_independent=mumps in RESOURCE_ERRORS)
         return SolveStats(its, self.snes.getLinearSolveIterations(), res, name)
 
-    def _linear_failure(self) -> str:
-        """Why the last linear solve failed: the Krylov method's reason and, from MUMPS, its error code."""
+    def _linear_failure(self) -> tuple[str, int]:
+        """Why the last linear solve failed: the Krylov method's reason and, from MUMPS, its error code (the text,
+        and MUMPS' INFOG(1), the same on every rank; 0 if none)."""
         ksp = self.snes.getKSP()
         text = f" (the linear solve: {_KSP_REASONS.get(ksp.getConvergedReason(), str(ksp.getConvergedReason()))}"
         pc = ksp.getPC()
@@ -335,7 +348,8 @@ class NonlinearSolver:
                 info = 0
             if info < 0:
                 text += f"; MUMPS error INFOG(1) = {info}: " + _MUMPS_ERRORS.get(info, "see MUMPS' user guide")
-        return text + ")"
+            return text + ")", min(info, 0)
+        return text + ")", 0
 
     def _worst(self) -> Worst:
         """Where the residual of the current iterate is largest (over all ranks)."""

@@ -203,19 +203,26 @@ def test_a_fault_on_one_rank_ends_the_solve_on_every_rank(tmp_path):
     assert lines[3].startswith("rank 1 ZeroDivisionError: SolverError DIVERGED_FUNCTION_DOMAIN" + again)
 
 
-def test_a_failed_factorisation_is_named_with_mumps_own_code(tmp_path):
+@pytest.mark.parametrize("analysis", ["quasi-static", "hybrid"])
+def test_a_failed_factorisation_is_named_with_mumps_own_code(analysis, tmp_path):
     """MUMPS refusing to factorise (here: a memory limit of 1 MB, ICNTL(23)) stops the run with its error code and
-    what it means, not a bare "linear solve diverged"; the history written so far stays readable."""
+    what it means, not a bare "linear solve diverged", at the first step that fails: a shorter step needs the same
+    memory, so none is tried, and a hybrid analysis does not take it for a snap; the history written so far stays
+    readable."""
     from skinfem.scene import load_scene
     from skinfem.simulation import RunError, run
 
     scene = load_scene(None, ["solver.petsc_options={mat_mumps_icntl_23 = 1}", "motion.final_depth_mm=0.01",
-                              "output.render=false", "output.plots=false", "output.xdmf=false"])
+                              f'solver.analysis="{analysis}"', "output.render=false", "output.plots=false",
+                              "output.xdmf=false"])
     with pytest.raises(RunError) as err:
         run(scene, tmp_path / "out", log=lambda m: None)
     text = str(err.value)
     assert "DIVERGED_LINEAR_SOLVE (the linear solve: DIVERGED_PCSETUP_FAILED; MUMPS error INFOG(1) = -19: the " \
            "memory it may use (mat_mumps_icntl_23) is too small)" in text, text
-    with open(tmp_path / "out" / "history.csv") as f:
-        rows = list(csv.DictReader(f))
-    assert rows and all(float(r["needle_travel_mm"]) >= 0 for r in rows)  # the steps before the failure
+    assert "a shorter step would fail alike, so it was not cut back" in text, text
+    assert "cutbacks" not in text and "relax" not in text, text
+    with open(tmp_path / "out" / "history.csv") as f:  # the first step needs a factorisation: no row, a header
+        reader = csv.DictReader(f)
+        rows = list(reader)
+    assert "needle_travel_mm" in (reader.fieldnames or []) and rows == []
