@@ -19,6 +19,7 @@ they are known.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -116,10 +117,17 @@ class Margins:
         return self.failure_N / self.force_N if self.force_N > 0 else math.inf
 
 
+@functools.lru_cache(maxsize=16)
+def _column(shape) -> tuple[float, float, float]:
+    """The free- and pinned-tip buckling loads of ``shape`` (a frozen :mod:`skinfem.needle` shape) for E = 1 MPa
+    (N/MPa), and the radius its compressive load crosses (mm): the loads are linear in E, so one eigenproblem per
+    tip condition serves every material."""
+    radius, a = profile(shape)
+    return critical_load(radius, shape.length, 1.0, "free"), critical_load(radius, shape.length, 1.0, "pinned"), a
+
+
 def margins(shape, material: NeedleMaterial, force_N: float, name: str = "") -> Margins:
     """The needle's buckling (free and pinned tip) and compressive failure loads against ``force_N``."""
-    radius, a = profile(shape)
     E = material.youngs_modulus_GPa * 1e3  # MPa
-    free = critical_load(radius, shape.length, E, "free")
-    pinned = critical_load(radius, shape.length, E, "pinned")
-    return Margins(name, free, pinned, material.compressive_strength_MPa * math.pi * a * a, force_N)
+    free, pinned, a = _column(shape)
+    return Margins(name, E * free, E * pinned, material.compressive_strength_MPa * math.pi * a * a, force_N)
