@@ -3,7 +3,9 @@
 ``skinfem study NAME SCENE --out DIR`` runs the scene with each variant of the study and writes
 ``NAME.csv`` (one row per variant: ours and, where it has one, the paper's value), ``NAME.md`` (the same as a
 markdown table) and the variants' run folders. A variant that stops early is reported with the depth it reached
-and the reason, never dropped.
+and the reason, never dropped. Every row also says where its stroke ended, for studies run to depth: the travel at
+which the patch's backing met the skin, and at the last row the force, friction's part of it, the cut's depth and
+the share of the needle's length below the deformed surface.
 
 - ``tip-radius``: the paper's Table 4 (tip radius 5, 10, 20, 22 um at base radius 100 um; max reaction force and
   max skin stress);
@@ -48,8 +50,22 @@ def _summarise(label: str, scene, result, error: str = "") -> dict:
                 insertion_force=ins.reaction_force_N if ins else "",
                 insertion_depth_mm=ins.needle_depth_mm if ins else "",
                 deepest_mm=deepest.needle_depth_mm if deepest else "", max_von_mises_MPa=max(vm) if vm else "",
+                **_stroke(scene, rows, ev.get("backing_contact")),
                 dofs=result.dofs, steps=result.steps, newton=result.newton, cutbacks=result.cutbacks,
                 wall_s=result.wall, status=error or "completed")
+
+
+def _stroke(scene, rows: list[dict], backing) -> dict:
+    """Where a deep stroke ended: the travel at which the patch's backing met the skin, and at the last row the
+    needle force (and friction's part of it), the crack or hole's depth below the original surface, and the share of
+    the needle's length below the deformed surface."""
+    if not rows:
+        return {}
+    last = rows[-1]
+    return dict(backing_travel_mm=backing.needle_travel_mm if backing else "",
+                end_travel_mm=last["needle_travel_mm"], end_force=last["reaction_force_N"],
+                end_friction_force=last["friction_force_N"], end_cut_mm=last["crack_through_mm"],
+                end_inserted_fraction=last["tip_below_deformed_surface_mm"] / scene.needle.length_mm)
 
 
 def _run_variants(name: str, variants: list[tuple[str, list[str], dict]], scene_path, overrides, out: Path,

@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 REPO = Path(__file__).resolve().parent.parent
 COARSE = ["motion.final_depth_mm=0.01", "mesh.size_path_mm=0.01", "mesh.size_far_mm=0.1", "mesh.fine_radius_mm=0.03",
           "output.render=false", "output.xdmf=false", "output.plots=false"]
@@ -48,3 +50,10 @@ def test_tip_radius_study_reports_a_variant_it_cannot_run(tmp_path):
     assert all(r["status"] == "completed" for r in rows[1:])
     forces = [float(r["peak_force"]) for r in rows[1:]]
     assert forces[0] < forces[1] < forces[2]
+    for r in rows[1:]:  # where the stroke ended: the variant's own last history row
+        last = list(csv.DictReader(open(tmp_path / r["variant"] / "history.csv")))[-1]
+        assert float(r["end_travel_mm"]) == pytest.approx(0.01) == float(last["needle_travel_mm"])
+        assert float(r["end_force"]) == pytest.approx(float(last["reaction_force_N"]), rel=1e-9)
+        assert float(r["end_force"]) == float(r["peak_force"])  # still loading
+        assert 0 < float(r["end_inserted_fraction"]) * 0.6 == pytest.approx(float(last["tip_below_deformed_surface_mm"]))
+        assert r["backing_travel_mm"] == ""  # the default needle has no backing to meet the skin
