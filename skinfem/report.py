@@ -38,11 +38,12 @@ def figure(path: Path, title: str, panels: int = 1, size: tuple[float, float] = 
 
 
 def markdown_table(table: list[dict]) -> str:
-    """Rows of dicts as a markdown table (every key that appears, floats to 4 significant digits)."""
+    """Rows of dicts as a markdown table (every key that appears, floats to 4 significant digits; a text's line
+    breaks become spaces and its bars are escaped, so that a multi-line message stays in its cell)."""
     keys = list(dict.fromkeys(k for row in table for k in row))
 
     def fmt(v):
-        return f"{v:.4g}" if isinstance(v, float) else str(v)
+        return f"{v:.4g}" if isinstance(v, float) else " ".join(str(v).split()).replace("|", "\\|")
 
     lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
     return "\n".join(lines + ["| " + " | ".join(fmt(row.get(k, "")) for k in keys) + " |" for row in table])

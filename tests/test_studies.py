@@ -47,6 +47,8 @@ def test_tip_radius_study_reports_a_variant_it_cannot_run(tmp_path):
                                           "rounded-cone-22um"]
     assert rows[0]["status"].startswith("not run") and "tip_radius_mm = 0.005" in rows[0]["status"]
     assert not (tmp_path / "rounded-cone-5um").exists()
+    table = (tmp_path / "tip_radius.md").read_text().splitlines()  # the refusal's lines kept in its cell
+    assert len(table) == 2 + len(rows) and "tip_radius_mm = 0.005" in table[2]
     assert all(r["status"] == "completed" for r in rows[1:])
     forces = [float(r["peak_force"]) for r in rows[1:]]
     assert forces[0] < forces[1] < forces[2]
