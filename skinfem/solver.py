@@ -22,9 +22,6 @@ from .compat import petsc_option_used, snes_set_function_domain_error, snes_set_
 _REASONS = {v: k for k, v in vars(PETSc.SNES.ConvergedReason).items() if isinstance(v, int)}
 _KSP_REASONS = {v: k for k, v in vars(PETSc.KSP.ConvergedReason).items() if isinstance(v, int)}
 #: MUMPS' error codes (INFOG(1) < 0) a scene's options or its size can cause, in words (MUMPS user guide, sec. 8)
-#: MUMPS errors of a resource (memory, workspace) that the matrix's size sets, not its values: a shorter step
-#: meets them again, so the stepper stops at once instead of cutting back.
-RESOURCE_ERRORS = frozenset((-8, -9, -13, -19))
 _MUMPS_ERRORS = {
     -8: "its integer workspace was too small: raise solver.petsc_options mat_mumps_icntl_14 (extra workspace, %)",
     -9: "its workspace was too small: raise solver.petsc_options mat_mumps_icntl_14 (extra workspace, %)",
@@ -33,6 +30,9 @@ _MUMPS_ERRORS = {
     -19: "the memory it may use (mat_mumps_icntl_23) is too small",
     -40: "the matrix is not positive definite",
 }
+#: MUMPS errors of a resource (memory, workspace) that the matrix's size sets, not its values: a shorter step
+#: meets them again, so the stepper stops at once instead of cutting back.
+RESOURCE_ERRORS = frozenset((-8, -9, -13, -19))
 _counter = itertools.count()
 
 #: Defaults: Newton with backtracking line search and a direct solve (MUMPS). Scene options override them.
