@@ -98,11 +98,16 @@ def _choose(requested: str, dofs: int, gdim: int, symmetric: bool, scene_options
             free_GB: float | None, disk_GB: float | None, ranks: int) -> LinearSolver:
     direct, direct_options = f"MUMPS {'Cholesky' if symmetric else 'LU'}", ({} if symmetric else {"pc_type": "lu"})
     copy = "" if not symmetric else "sbaij" if ranks == 1 else "aij"  # what Cholesky reads (module docstring)
+
+    def factorised(name: str, reason: str, options: dict) -> LinearSolver:
+        """A MUMPS factorisation, its Jacobian in block storage (and Cholesky's copy)."""
+        return LinearSolver(name, reason, options, matrix_type="baij", factor_type=copy)
+
     if "ksp_type" in scene_options or "pc_type" in scene_options:
         return LinearSolver("the scene's PETSc options", "solver.petsc_options names the Krylov method or the "
                             "preconditioner", direct_options)
     if requested == "direct":
-        return LinearSolver(direct, "requested by the scene", direct_options, matrix_type="baij", factor_type=copy)
+        return factorised(direct, "requested by the scene", direct_options)
     if requested == "iterative":
         return LinearSolver(ITERATIVE, "requested by the scene", iterative_options())
     memory = FACTOR_BYTES_PER_DOF[gdim] * dofs / 1e9
@@ -112,12 +117,11 @@ def _choose(requested: str, dofs: int, gdim: int, symmetric: bool, scene_options
                    f"{free:.3g} GB free")
         disk = free_disk_GB() if disk_GB is None else disk_GB
         if OUT_OF_CORE_SHARE * memory <= MEMORY_SHARE * free and memory <= MEMORY_SHARE * disk:
-            return LinearSolver(f"{direct}, out of core", f"chosen automatically: {too_big}; out of core about "
-                                f"{OUT_OF_CORE_SHARE * memory:.3g} GB, its factors on disk ({disk:.3g} GB free)",
-                                {**direct_options, "mat_mumps_icntl_22": 1}, matrix_type="baij", factor_type=copy)
+            return factorised(f"{direct}, out of core", f"chosen automatically: {too_big}; out of core about "
+                              f"{OUT_OF_CORE_SHARE * memory:.3g} GB, its factors on disk ({disk:.3g} GB free)",
+                              {**direct_options, "mat_mumps_icntl_22": 1})
         return LinearSolver(ITERATIVE, f"chosen automatically: {too_big}, and out of core "
                             f"{OUT_OF_CORE_SHARE * memory:.3g} GB with {disk:.3g} GB of disk free",
                             iterative_options())
-    return LinearSolver(direct, f"chosen automatically: {dofs} DOFs, a factorisation of about {memory:.3g} GB"
-                        + (f" of the {free:.3g} GB free" if free is not None else ""), direct_options,
-                        matrix_type="baij", factor_type=copy)
+    return factorised(direct, f"chosen automatically: {dofs} DOFs, a factorisation of about {memory:.3g} GB"
+                      + (f" of the {free:.3g} GB free" if free is not None else ""), direct_options)

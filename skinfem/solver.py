@@ -341,7 +341,7 @@ class NonlinearSolver:
         ksp = self.snes.getKSP()
         text = f" (the linear solve: {_KSP_REASONS.get(ksp.getConvergedReason(), str(ksp.getConvergedReason()))}"
         pc = ksp.getPC()
-        if pc.getType() in ("cholesky", "lu") and pc.getFactorSolverType() == "mumps":
+        if _factorised_by_mumps(pc):
             try:
                 info = pc.getFactorMatrix().getMumpsInfog(1)
             except PETSc.Error:  # no factor matrix to ask: the reason above is all there is
@@ -373,12 +373,16 @@ class NonlinearSolver:
             obj.destroy()
 
 
+def _factorised_by_mumps(pc: PETSc.PC) -> bool:
+    return pc.getType() in ("cholesky", "lu") and pc.getFactorSolverType() == "mumps"
+
+
 def _set_mumps_controls(ksp: PETSc.KSP, A: PETSc.Mat, P: PETSc.Mat, options: dict) -> None:
     """MUMPS reads its ICNTL/CNTL options at the first factorisation, after a solver's options have left the database:
     they are set on the factor matrix here instead (MUMPS keeps them until then)."""
     controls = {k: v for k, v in options.items() if k.startswith(("mat_mumps_icntl_", "mat_mumps_cntl_"))}
     pc = ksp.getPC()
-    if not controls or pc.getType() not in ("cholesky", "lu") or pc.getFactorSolverType() != "mumps":
+    if not controls or not _factorised_by_mumps(pc):
         return
     ksp.setOperators(A, P)
     pc.setFactorSetUpSolverType()

@@ -148,15 +148,15 @@ class Stepper(ABC):
                     self.restore()
                     if constraint is not None:
                         constraint.restore()
+                    if SolverError.step_independent_of(err):
+                        raise SteppingError(
+                            f"step from t = {t:.6g} s failed (dt = {step:.3g} s), and a shorter step would fail "
+                            f"alike, so it was not cut back: {err}", t, step, str(err)) from err
                     cutbacks += 1
                     failed += SolverError.iterations_of(err)
                     tried, step = step, step * control.cut
                     if control.recall and cutbacks == 2 and recalled > 0.0:
                         step = min(step, recalled)
-                    if SolverError.step_independent_of(err):
-                        raise SteppingError(
-                            f"step from t = {t:.6g} s failed (dt = {tried:.3g} s), and a shorter step would fail "
-                            f"alike, so it was not cut back: {err}", t, tried, str(err)) from err
                     if step < control.dt_min or cutbacks > control.max_cutbacks:
                         raise SteppingError(
                             f"step from t = {t:.6g} s failed after {cutbacks} cutbacks "
