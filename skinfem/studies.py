@@ -58,14 +58,14 @@ def _summarise(label: str, scene, result, error: str = "") -> dict:
 def _stroke(scene, rows: list[dict], backing) -> dict:
     """Where a deep stroke ended: the travel at which the patch's backing met the skin, and at the last row the
     needle force (and friction's part of it), the crack or hole's depth below the original surface, and the share of
-    the needle's length below the deformed surface."""
+    the needle's length below the deformed surface (the summary's ``inserted_fraction`` is the cut's share)."""
     if not rows:
         return {}
     last = rows[-1]
     return dict(backing_travel_mm=backing.needle_travel_mm if backing else "",
                 end_travel_mm=last["needle_travel_mm"], end_force=last["reaction_force_N"],
                 end_friction_force=last["friction_force_N"], end_cut_mm=last["crack_through_mm"],
-                end_inserted_fraction=last["tip_below_deformed_surface_mm"] / scene.needle.length_mm)
+                end_tip_below_surface_fraction=last["tip_below_deformed_surface_mm"] / scene.needle.length_mm)
 
 
 def _run_variants(name: str, variants: list[tuple[str, list[str], dict]], scene_path, overrides, out: Path,

@@ -58,5 +58,5 @@ def test_tip_radius_study_reports_a_variant_it_cannot_run(tmp_path):
         assert float(r["end_force"]) == pytest.approx(float(last["reaction_force_N"]), rel=1e-9)
         assert float(r["end_force"]) == float(r["peak_force"])  # still loading
         inside = float(last["tip_below_deformed_surface_mm"])  # mm, of the default needle's 0.6 mm
-        assert 0 < float(r["end_inserted_fraction"]) * 0.6 == pytest.approx(inside)
+        assert 0 < float(r["end_tip_below_surface_fraction"]) * 0.6 == pytest.approx(inside)
         assert r["backing_travel_mm"] == ""  # the default needle has no backing to meet the skin
