@@ -192,9 +192,8 @@ def _symmetric_eigen(a, lam, V, done) -> None:
                 left += 1
         if left == 0:
             break
-        _rotate(a, V, done, 0, 1)
-        _rotate(a, V, done, 0, 2)
-        _rotate(a, V, done, 1, 2)
+        for p, r in _PAIRS:
+            _rotate(a, V, done, p, r)
     for q in range(n):
         for i in range(3):
             lam[q, i] = a[q, i, i]
