@@ -82,8 +82,6 @@ class _Relaxer(ABC):
         try:
             st = static.solve(max_it=PROBE_ITERATIONS)
         except SolverError as probe:
-            if probe.step_independent:  # the linear solver's memory: no relaxation gets past it
-                raise
             h = probe.history
             if probe.reason != "DIVERGED_MAX_IT" or len(h) < 2 or not h[-1] < PROBE_FALL * h[0]:
                 u.x.array[:] = here
@@ -91,8 +89,6 @@ class _Relaxer(ABC):
             try:  # converging: on from the probe's last iterate, as one solve would have gone
                 rest = static.solve(max_it=static.max_it - probe.iterations)
             except SolverError as err:
-                if err.step_independent:
-                    raise
                 u.x.array[:] = here
                 return None, SolverError(err.reason, probe.iterations + err.iterations, err.residual, err.worst,
                                          h + err.history[1:], probe.krylov + err.krylov)
@@ -131,8 +127,6 @@ class Relaxation(_Relaxer):
             try:
                 st = self.solver.solve()
             except SolverError as err:
-                if err.step_independent:
-                    raise
                 its += err.iterations
                 self.u.x.array[:] = self.u_k.x.array
                 tau *= 0.25
@@ -341,8 +335,8 @@ class QuasiStaticWithSnaps(Stepper):
             balanced = self.u.x.array.copy()
             try:
                 more = self.qs.solver.solve(fallback=balanced)
-            except (SolverError, FloatingPointError) as err:
-                if self.relax is None or SolverError.step_independent_of(err):
+            except (SolverError, FloatingPointError):
+                if self.relax is None:
                     raise
                 self.u.x.array[:] = balanced
                 more = self._relax()
@@ -367,8 +361,6 @@ class QuasiStaticWithSnaps(Stepper):
         try:
             return self.qs.solve(t, dt)
         except (SolverError, FloatingPointError) as err:
-            if SolverError.step_independent_of(err):  # not a snap: the linear solver's memory
-                raise
             failed = SolverError.iterations_of(err)
             if self.relax is not None and self._failed_at != t:  # cut a step back once before relaxing it: a hard
                 self._failed_at = t                               # step, not a snap, is cheaper so

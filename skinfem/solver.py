@@ -102,13 +102,12 @@ class SolverError(RuntimeError):
     known) the node where the residual of the last iterate is largest."""
 
     def __init__(self, reason: str, iterations: int, residual: float, worst: Worst | None = None,
-                 history: tuple[float, ...] = (), krylov: int = 0, step_independent: bool = False):
+                 history: tuple[float, ...] = (), krylov: int = 0):
         where = f"; {worst}" if worst is not None else ""
         super().__init__(f"SNES diverged: {reason} after {iterations} Newton iterations (|F| = {residual:.3e}){where}")
         self.reason, self.iterations, self.residual, self.worst = reason, iterations, residual, worst
         self.history = history  # |F| (N) at the start and after each Newton iteration
         self.krylov = krylov
-        self.step_independent = step_independent  # a shorter step meets the same failure (the linear solver's memory)
 
     def path(self) -> str:
         """How |F| went: its first, smallest and last values."""
@@ -128,10 +127,11 @@ class SolverError(RuntimeError):
         FloatingPointError carries none)."""
         return err.iterations if isinstance(err, SolverError) else 0
 
-    @staticmethod
-    def step_independent_of(err: Exception) -> bool:
-        """Whether a failed attempt would fail the same with any shorter step (a SolverError that says so)."""
-        return err.step_independent if isinstance(err, SolverError) else False
+
+class LinearSolverResourceError(RuntimeError):
+    """The linear solver ran out of memory or workspace (:data:`RESOURCE_ERRORS`): the matrix's size decides that,
+    so a shorter step fails alike. Not a :class:`SolverError`: nothing that retries a failed solve (a cut-back, a
+    snap's relaxation) catches it; the stepper stops the run with it."""
 
 
 @dataclass
@@ -331,8 +331,10 @@ class NonlinearSolver:
             name += text
         if reason <= 0 or not np.isfinite(res):
             history = tuple(float(r) for r in self.snes.getConvergenceHistory()[0])
-            raise SolverError(name, its, res, self._worst(), history, self.snes.getLinearSolveIterations(),
-                              step_independent=mumps in RESOURCE_ERRORS)
+            err = SolverError(name, its, res, self._worst(), history, self.snes.getLinearSolveIterations())
+            if mumps in RESOURCE_ERRORS:
+                raise LinearSolverResourceError(str(err))
+            raise err
         return SolveStats(its, self.snes.getLinearSolveIterations(), res, name)
 
     def _linear_failure(self) -> tuple[str, int]:

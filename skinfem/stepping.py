@@ -21,7 +21,7 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Protocol
 
-from .solver import SolverError
+from .solver import LinearSolverResourceError, SolverError
 
 
 class SteppingError(RuntimeError):
@@ -144,14 +144,16 @@ class Stepper(ABC):
                         stats.settle_newton += more.newton
                         stats.krylov += more.krylov
                     break
+                except LinearSolverResourceError as err:
+                    self.restore()
+                    if constraint is not None:
+                        constraint.restore()
+                    raise SteppingError(f"step from t = {t:.6g} s failed (dt = {step:.3g} s), and a shorter step "
+                                        f"would fail alike, so it was not cut back: {err}", t, step, str(err)) from err
                 except (SolverError, FloatingPointError) as err:
                     self.restore()
                     if constraint is not None:
                         constraint.restore()
-                    if SolverError.step_independent_of(err):
-                        raise SteppingError(
-                            f"step from t = {t:.6g} s failed (dt = {step:.3g} s), and a shorter step would fail "
-                            f"alike, so it was not cut back: {err}", t, step, str(err)) from err
                     cutbacks += 1
                     failed += SolverError.iterations_of(err)
                     tried, step = step, step * control.cut
