@@ -13,6 +13,7 @@ half, a quarter), so its integrals are multiplied by ``replicas``.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
@@ -326,18 +327,55 @@ ENERGY_TERMS = ("elastic_energy_mJ", "contact_energy_mJ", "cohesive_stored_mJ", 
                 "kinetic_energy_mJ", "damping_dissipation_mJ", "relaxed_kinetic_mJ")
 
 
+class ContactAccount:
+    """The augmented Lagrangian's contact in the energy audit (mJ, the modelled part): the work done into the contact
+    over the run. Within a step the multipliers are fixed, so the contact force derives from the potential
+    Psi_lambda = integral of (<lambda - k g>_+^2 - lambda^2) / (2 k) (:mod:`skinfem.contact`), and the step puts
+    Psi_lambda(end) - Psi_lambda(start) into the contact, both at the step's lambda. Uzawa's update between steps
+    changes the pressure at a fixed state: no work is done then, and the body's relaxation from that state to the
+    new lambda's equilibrium is a numerical dissipation of second order in the update, left in the residual. (The
+    value of Psi at the last step alone is no such account: it forgets every earlier step's.) Holds the last
+    accepted state (its state)."""
+
+    def __init__(self, problem: Problem, w):
+        self.p, self.w = problem, w
+        self.start = dolfinx.fem.Function(w.function_space, name="contact_account_start")
+        self.start.x.array[:] = w.x.array
+        self.tip = dolfinx.fem.Constant(problem.model.mesh, float(problem.tip.value))
+        then = dataclasses.replace(problem.contact, tip_height=self.tip)  # the needle where the step began
+        self.psi_start = compile_form(problem.on_surface(then.energy_density(problem.kin.position(self.start))))
+        self.psi_end = compile_form(problem.contact_energy(w))
+        self.energy = 0.0
+
+    def advance(self) -> None:
+        """At an accepted step: add its work into the contact; its state becomes the next step's start."""
+        self.energy += assemble_scalar(self.psi_end) - assemble_scalar(self.psi_start)
+        self.start.x.array[:] = self.w.x.array
+        self.tip.value = float(self.p.tip.value)
+
+    def state(self) -> dict:
+        return {"energy": self.energy, "tip": float(self.tip.value), "start": self.start}
+
+    def load_state(self, state: dict) -> None:
+        self.energy = float(state["energy"])
+        self.tip.value = state["tip"]
+        self.start.x.array[:] = state["start"].x.array
+
+
 class EnergyAudit(Quantity):
     """The energy balance of the whole body (mJ): the needle's work (trapezoids of force x travel, the force a
     hybrid step's snap was loaded with where it has one) = strain + contact + cohesive stored and dissipated +
     eroded + friction dissipated + kinetic + Rayleigh damping dissipated + kinetic energy removed by relaxation
-    + residual (the numerical dissipation; >= 0 in a sound run), and an impact needle's own kinetic energy.
-    Accumulates the work (its state)."""
+    + residual (the numerical dissipation; >= 0 in a sound run), and an impact needle's own kinetic energy. The
+    contact term is the penalty's stored energy, or the augmented Lagrangian's work into the contact
+    (:class:`ContactAccount`). Accumulates the work (its state)."""
 
     def __init__(self, problem: Problem, w, dynamic: bool, skin, hybrid=None, impact=None):
         self.p, self.k = problem, problem.model.replicas
         self.dynamic, self.skin, self.hybrid, self.impact = dynamic, skin, hybrid, impact
         self.elastic = compile_form(problem.elastic_energy(w))
-        self.penalty = compile_form(problem.contact_energy(w))
+        self.account = ContactAccount(problem, w) if problem.multiplier is not None else None
+        self.penalty = compile_form(problem.contact_energy(w)) if self.account is None else None
         self.cohesive = [tuple(compile_form(f) for f in c.energy_forms(w)) for c in problem.cracks]
         self.ext = dict(W=0.0, travel=0.0, force=0.0, W_max=0.0)
 
@@ -346,10 +384,11 @@ class EnergyAudit(Quantity):
                 "energy_residual_mJ"]
 
     def stored(self) -> dict[str, float]:
-        """Energies of the modelled part (mJ): strain, contact penalty, cohesive (stored, dissipated), eroded,
-        friction dissipated."""
+        """Energies of the modelled part (mJ): strain, contact (the augmented Lagrangian's account up to the last
+        accepted step), cohesive (stored, dissipated), eroded, friction dissipated."""
         p = self.p
-        e = dict(elastic_energy_mJ=assemble_scalar(self.elastic), contact_energy_mJ=assemble_scalar(self.penalty),
+        contact = self.account.energy if self.account is not None else assemble_scalar(self.penalty)
+        e = dict(elastic_energy_mJ=assemble_scalar(self.elastic), contact_energy_mJ=contact,
                  cohesive_stored_mJ=0.0, cohesive_dissipation_mJ=0.0)
         for diss, stored in self.cohesive:
             e["cohesive_dissipation_mJ"] += assemble_scalar(diss)
@@ -360,6 +399,8 @@ class EnergyAudit(Quantity):
 
     def measure(self, step: Step, row: dict) -> dict:
         k, ext, hybrid = self.k, self.ext, self.hybrid
+        if self.account is not None:
+            self.account.advance()
         loaded = hybrid.loaded_force if hybrid and hybrid.loaded_force is not None else row["reaction_force_N"]
         ext["W"] += 0.5 * (ext["force"] + loaded) * (step.travel - ext["travel"])
         ext["travel"], ext["force"] = step.travel, row["reaction_force_N"]
@@ -378,10 +419,12 @@ class EnergyAudit(Quantity):
         return self.ext["W_max"]
 
     def state(self) -> dict:
-        return dict(self.ext)
+        return dict(self.ext) if self.account is None else {**self.ext, "contact": self.account.state()}
 
     def load_state(self, state: dict) -> None:
-        self.ext.update(state)
+        self.ext.update({key: state[key] for key in self.ext})
+        if self.account is not None:
+            self.account.load_state(state["contact"])
 
 
 class Kinematics(Quantity):

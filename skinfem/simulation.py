@@ -232,8 +232,8 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     fields_kept = 0
     if resume:  # the state of the last checkpoint, and the outputs up to it
         assert out is not None
-        template = {"stepper": stepper.state(), "problem": problem.state()}
-        state, meta = checkpoints.read(out / "checkpoint", comm, mesh_print, {**template, "loop": {}, "ext": {},
+        template = {"stepper": stepper.state(), "problem": problem.state(), "ext": audit.state()}
+        state, meta = checkpoints.read(out / "checkpoint", comm, mesh_print, {**template, "loop": {},
                                                                               "totals": {}, "rows": "",
                                                                               "fields_written": 0})
         stepper.load_state(state["stepper"])

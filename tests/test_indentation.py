@@ -98,3 +98,21 @@ def test_augmented_lagrangian_takes_the_penalty_out_of_the_force():
     assert pen <= 1e-6
     assert abs(lagged / stiff - 1.0) < 0.03 and abs(lagged / stiff - 1.0) < abs(soft / stiff - 1.0) / 3
     assert lagged_pen < soft_pen / 3
+
+
+def test_augmented_lagrangian_energy_audit_closes_as_the_steps_shrink():
+    """Frictionless elastic indentation stores the needle's work as strain energy: the audit's residual is then the
+    trapezoids' error on the work, of second order in the step. With the augmented Lagrangian's contact counted as
+    the work done into it step by step (each step at its own multipliers), the residual at R/5 is below 0.5 % with
+    12 steps and falls more than 3x from 6 to 12, as the pure penalty's does; the value of the last step's contact
+    potential in its place left -2.8 % and -2.2 % (first order)."""
+    def residual(steps, **contact):
+        d = R_TIP / 5
+        r = _quiet(half_space(depth=d, h=0.002, contact=dict(penalty_factor=2.0, **contact),
+                              solver=dict(dt_initial_s=d / steps, dt_max_s=d / steps), **NEO_HOOKE))
+        assert len(r.rows) == steps
+        return r.rows[-1]["energy_residual_mJ"] / r.rows[-1]["external_work_mJ"]
+
+    for contact in ({}, dict(enforcement="augmented-lagrangian")):
+        coarse, fine = residual(6, **contact), residual(12, **contact)
+        assert abs(fine) < 0.005 and abs(coarse) > 3.0 * abs(fine), contact
