@@ -1,0 +1,91 @@
+"""Deep-insertion cost benchmark (not a test): the deep demos to 680 um of travel (past the needle's 600 um length,
+so the patch backing meets the skin) on two meshes at the path, the coarser one's events against the finer's.
+
+    env/run python3 benchmarks/deep.py [plane-strain|axisymmetric] [--h MM MM ...]
+
+``plane-strain`` (the default): demos/deep_insertion_plane_strain.toml (a blade of the paper's needle profile into the
+forearm skin, consumed strip, friction 0.3) at h = 12 and 8 um. ``axisymmetric``: demos/deep_insertion.toml (the
+consumed core) at h = 16 and 8 um; the 8 um run takes the better part of an hour.
+
+Prints and writes benchmarks/output/deep_<model>.md: per mesh the DOFs, wall time, steps, Newton iterations (kept +
+in attempts cut back), cut-backs, the insertion force and its travel, the cut on the path at 500 um of travel, the
+force and its friction part there, the travel at which the backing meets the skin and the force then, the energy
+residual at 590 um (before the backing) as a share of the work; then each of the coarser meshes' events against
+the finest mesh's. Forces in mN (per mm of blade in plane strain), lengths in um.
+"""
+
+from __future__ import annotations
+
+import platform
+import sys
+from datetime import date
+from pathlib import Path
+
+import numpy as np
+
+from skinfem.scene import load_scene
+from skinfem.simulation import run_or_stop
+
+DEMOS = Path(__file__).resolve().parent.parent / "demos"
+SCENES = {"plane-strain": (DEMOS / "deep_insertion_plane_strain.toml", (0.012, 0.008)),
+          "axisymmetric": (DEMOS / "deep_insertion.toml", (0.016, 0.008))}
+COMMON = ["output.render=false", "output.xdmf=false", "output.plots=false"]
+#: The quantities compared between meshes (mesh-objective to the deep-insertion issue's 5 % or not).
+COMPARED = ("insertion_force_mN", "insertion_travel_um", "cut_500_um", "backing_travel_um", "backing_force_mN")
+
+
+def _at(rows: list[dict], key: str, travel: float) -> float:
+    t = np.array([r["needle_travel_mm"] for r in rows])
+    return float(np.interp(travel, t, [r[key] for r in rows])) if rows and t[-1] >= travel else float("nan")
+
+
+def one(path: Path, h: float) -> dict:
+    """One run of the scene at ``path`` with ``h`` (mm) at the path: its cost and events."""
+    scene = load_scene(path, [*COMMON, f"mesh.size_path_mm={h}"])
+    r, status = run_or_stop(scene, log=lambda m: None)
+    ev, rows, nan = r.events_by_name, r.rows, float("nan")
+    ins, back = ev.get("insertion_force"), ev.get("backing_contact")
+    work = _at(rows, "external_work_mJ", 0.59)
+    row = dict(h_um=h * 1e3, dofs=r.dofs, wall_min=r.wall / 60.0, steps=r.steps,
+               newton=f"{r.newton} + {sum(int(x['failed_newton_iterations']) for x in rows)}", cutbacks=r.cutbacks,
+               insertion_force_mN=1e3 * ins.reaction_force_N if ins else nan,
+               insertion_travel_um=1e3 * ins.needle_travel_mm if ins else nan,
+               cut_500_um=1e3 * _at(rows, "crack_through_mm", 0.5),
+               force_500_mN=1e3 * _at(rows, "reaction_force_N", 0.5),
+               friction_500_mN=1e3 * _at(rows, "friction_force_N", 0.5),
+               backing_travel_um=1e3 * back.needle_travel_mm if back else nan,
+               backing_force_mN=1e3 * back.reaction_force_N if back else nan,
+               residual_590=_at(rows, "energy_residual_mJ", 0.59) / work if work else nan, status=status or "done")
+    print(row, flush=True)
+    return row
+
+
+def _cell(v) -> str:
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+
+def main() -> None:
+    args = sys.argv[1:]
+    model = args[0] if args and not args[0].startswith("--") else "plane-strain"
+    path, meshes = SCENES[model]
+    if "--h" in args:
+        meshes = tuple(float(a) for a in args[args.index("--h") + 1:])
+    rows = [one(path, h) for h in sorted(meshes, reverse=True)]
+    ref = rows[-1]
+    keys = list(rows[0])
+    text = [f"Deep insertion, {model} ({path.name}), {date.today()}, {platform.node()} ({platform.machine()}, "
+            "1 rank), to 680 um of travel; forces in mN" + (" per mm of blade" if model == "plane-strain" else ""),
+            "", "| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+    text += ["| " + " | ".join(_cell(r[k]) for k in keys) + " |" for r in rows]
+    text += ["", f"Against h = {ref['h_um']:g} um:", "", "| h_um | " + " | ".join(COMPARED) + " |",
+             "|" + "---|" * (len(COMPARED) + 1)]
+    text += ["| " + " | ".join([_cell(r["h_um"])] + [f"{100 * (r[k] / ref[k] - 1):+.1f} %" for k in COMPARED]) + " |"
+             for r in rows[:-1]]
+    out = Path(__file__).resolve().parent / "output"
+    out.mkdir(exist_ok=True)
+    (out / f"deep_{model}.md").write_text("\n".join(text) + "\n")
+    print("\n".join(text))
+
+
+if __name__ == "__main__":
+    main()
