@@ -77,10 +77,11 @@ def main() -> None:
             "1 rank), to 680 um of travel; forces in mN" + (" per mm of blade" if model == "plane-strain" else ""),
             "", "| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
     text += ["| " + " | ".join(_cell(r[k]) for k in keys) + " |" for r in rows]
-    text += ["", f"Against h = {ref['h_um']:g} um:", "", "| h_um | " + " | ".join(COMPARED) + " |",
-             "|" + "---|" * (len(COMPARED) + 1)]
-    text += ["| " + " | ".join([_cell(r["h_um"])] + [f"{100 * (r[k] / ref[k] - 1):+.1f} %" for k in COMPARED]) + " |"
-             for r in rows[:-1]]
+    if len(rows) > 1:
+        text += ["", f"Against h = {ref['h_um']:g} um:", "", "| h_um | " + " | ".join(COMPARED) + " |",
+                 "|" + "---|" * (len(COMPARED) + 1)]
+        text += ["| " + " | ".join([_cell(r["h_um"])] + [f"{100 * (r[k] / ref[k] - 1):+.1f} %" for k in COMPARED])
+                 + " |" for r in rows[:-1]]
     out = Path(__file__).resolve().parent / "output"
     out.mkdir(exist_ok=True)
     (out / f"deep_{model}.md").write_text("\n".join(text) + "\n")
