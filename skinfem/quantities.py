@@ -329,37 +329,65 @@ ENERGY_TERMS = ("elastic_energy_mJ", "contact_energy_mJ", "cohesive_stored_mJ", 
 
 class ContactAccount:
     """The augmented Lagrangian's contact in the energy audit (mJ, the modelled part): the work done into the contact
-    over the run. Within a step the multipliers are fixed, so the contact force derives from the potential
-    Psi_lambda = integral of (<lambda - k g>_+^2 - lambda^2) / (2 k) (:mod:`skinfem.contact`), and the step puts
-    Psi_lambda(end) - Psi_lambda(start) into the contact, both at the step's lambda. Uzawa's update between steps
-    changes the pressure at a fixed state: no work is done then, and the body's relaxation from that state to the
-    new lambda's equilibrium is a numerical dissipation of second order in the update, left in the residual. (The
-    value of Psi at the last step alone is no such account: it forgets every earlier step's.) Holds the last
-    accepted state (its state)."""
+    over the run, step by step. A step solved at one lambda (no Uzawa pass within it) puts
+    Psi_lambda(end) - Psi_lambda(start) into it, both at that lambda: at a fixed lambda the contact force derives from
+    the potential Psi_lambda of :mod:`skinfem.contact`, and Uzawa's update between steps changes the pressure at a
+    fixed state, which does no work. A step whose lambda changed within it started from a state that never stood at
+    its final lambda; it is counted by the trapezoid rule between its two accepted states instead: the needle's
+    contact force times its travel, less the contact's nodal forces (-dPsi/du at each end, with the lambda that end
+    was solved with) on the step's displacement. (Psi at the last step alone forgets every earlier step; the
+    trapezoid alone misjudges a snap, where the contact nodes jump.) Holds the last accepted state, the needle's
+    position then and that state's nodal contact force (its state)."""
 
     def __init__(self, problem: Problem, w):
-        self.p, self.w = problem, w
-        self.start = dolfinx.fem.Function(w.function_space, name="contact_account_start")
+        if problem.multiplier is None:
+            raise ValueError("the contact account is the augmented Lagrangian's: this problem has no multiplier")
+        self.p, self.w, self.multiplier = problem, w, problem.multiplier
+        V = w.function_space
+        self.nown = V.dofmap.index_map.size_local * V.dofmap.index_map_bs
+        self.start = dolfinx.fem.Function(V, name="contact_account_start")  # the last accepted displacement (mm)
         self.start.x.array[:] = w.x.array
+        self.force_start = dolfinx.fem.Function(V, name="contact_account_force")  # its dPsi/du (N), owned dofs
         self.tip = dolfinx.fem.Constant(problem.model.mesh, float(problem.tip.value))
         then = dataclasses.replace(problem.contact, tip_height=self.tip)  # the needle where the step began
         self.psi_start = compile_form(problem.on_surface(then.energy_density(problem.kin.position(self.start))))
         self.psi_end = compile_form(problem.contact_energy(w))
-        self.energy = 0.0
+        self.residual = compile_form(ufl.derivative(problem.contact_energy(w), w, ufl.TestFunction(V)))
+        self.vec = dolfinx.fem.petsc.create_vector(self.residual)
+        self.total = dict(energy=0.0, needle_force=0.0)
 
-    def advance(self) -> None:
-        """At an accepted step: add its work into the contact; its state becomes the next step's start."""
-        self.energy += assemble_scalar(self.psi_end) - assemble_scalar(self.psi_start)
+    @property
+    def energy(self) -> float:
+        return self.total["energy"]
+
+    def advance(self, travel: float, needle_force: float, needle_force_next: float) -> None:
+        """At an accepted step of ``travel`` (mm): add its work into the contact. ``needle_force`` (N, the modelled
+        part's contact force on the needle at the step's end, as the needle's work counts it) and
+        ``needle_force_next`` (N, the one the next step starts from) serve the trapezoid; the step's state becomes
+        the next one's start."""
+        n = self.nown
+        r = assemble_vector(self.vec, self.residual).array_r[:n]
+        if self.multiplier.passes == 0:
+            work = assemble_scalar(self.psi_end) - assemble_scalar(self.psi_start)
+        else:
+            du = self.w.x.array[:n] - self.start.x.array[:n]
+            skin = self.w.function_space.mesh.comm.allreduce(
+                -0.5 * float(np.dot(r + self.force_start.x.array[:n], du)), op=MPI.SUM)
+            work = 0.5 * (self.total["needle_force"] + needle_force) * travel - skin
+        self.total["energy"] += work
+        self.total["needle_force"] = needle_force_next
         self.start.x.array[:] = self.w.x.array
+        self.force_start.x.array[:n] = r
         self.tip.value = float(self.p.tip.value)
 
     def state(self) -> dict:
-        return {"energy": self.energy, "tip": float(self.tip.value), "start": self.start}
+        return {**self.total, "tip": float(self.tip.value), "start": self.start, "force": self.force_start}
 
     def load_state(self, state: dict) -> None:
-        self.energy = float(state["energy"])
+        self.total.update(energy=float(state["energy"]), needle_force=float(state["needle_force"]))
         self.tip.value = state["tip"]
         self.start.x.array[:] = state["start"].x.array
+        self.force_start.x.array[:] = state["force"].x.array
 
 
 class EnergyAudit(Quantity):
@@ -399,9 +427,11 @@ class EnergyAudit(Quantity):
 
     def measure(self, step: Step, row: dict) -> dict:
         k, ext, hybrid = self.k, self.ext, self.hybrid
-        if self.account is not None:
-            self.account.advance()
         loaded = hybrid.loaded_force if hybrid and hybrid.loaded_force is not None else row["reaction_force_N"]
+        if self.account is not None:  # the contact's part of the needle force: the whole less friction's
+            friction = row["friction_force_N"]
+            self.account.advance(step.travel - ext["travel"], (loaded - friction) / k,
+                                 (row["reaction_force_N"] - friction) / k)
         ext["W"] += 0.5 * (ext["force"] + loaded) * (step.travel - ext["travel"])
         ext["travel"], ext["force"] = step.travel, row["reaction_force_N"]
         energies = {key: k * val for key, val in self.stored().items()}

@@ -102,17 +102,23 @@ def test_augmented_lagrangian_takes_the_penalty_out_of_the_force():
 
 def test_augmented_lagrangian_energy_audit_closes_as_the_steps_shrink():
     """Frictionless elastic indentation stores the needle's work as strain energy: the audit's residual is then the
-    trapezoids' error on the work, of second order in the step. With the augmented Lagrangian's contact counted as
-    the work done into it step by step (each step at its own multipliers), the residual at R/5 is below 0.5 % with
-    12 steps and falls more than 3x from 6 to 12, as the pure penalty's does; the value of the last step's contact
-    potential in its place left -2.8 % and -2.2 % (first order)."""
-    def residual(steps, **contact):
+    trapezoids' error, of second order in the step. With the augmented Lagrangian's contact counted as the work done
+    into it step by step (at each step's own multipliers; by the trapezoid rule where Uzawa's passes to 1 nm change
+    them within a step), the residual at R/5 is below 0.5 % with 12 steps and falls more than 3x from 6 to 12, as the
+    pure penalty's does, and the contact, near its impenetrable limit, holds less than 1 % of the work; the value of
+    the last step's contact potential in its place left -2.8 % and -2.2 % (first order)."""
+    def audit(steps, **contact):
         d = R_TIP / 5
         r = _quiet(half_space(depth=d, h=0.002, contact=dict(penalty_factor=2.0, **contact),
                               solver=dict(dt_initial_s=d / steps, dt_max_s=d / steps), **NEO_HOOKE))
         assert len(r.rows) == steps
-        return r.rows[-1]["energy_residual_mJ"] / r.rows[-1]["external_work_mJ"]
+        last = r.rows[-1]
+        return last["energy_residual_mJ"] / last["external_work_mJ"], last["contact_energy_mJ"] / last[
+            "external_work_mJ"]
 
-    for contact in ({}, dict(enforcement="augmented-lagrangian")):
-        coarse, fine = residual(6, **contact), residual(12, **contact)
+    augmented = dict(enforcement="augmented-lagrangian")
+    for contact in ({}, augmented, dict(augmented, penetration_tolerance_mm=1e-6)):
+        (coarse, _), (fine, stored) = audit(6, **contact), audit(12, **contact)
         assert abs(fine) < 0.005 and abs(coarse) > 3.0 * abs(fine), contact
+        if contact:
+            assert abs(stored) < 0.01
