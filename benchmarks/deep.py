@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from skinfem.report import markdown_table
 from skinfem.scene import load_scene
 from skinfem.simulation import run_or_stop
 
@@ -60,10 +61,6 @@ def one(path: Path, h: float) -> dict:
     return row
 
 
-def _cell(v) -> str:
-    return f"{v:.4g}" if isinstance(v, float) else str(v)
-
-
 def main() -> None:
     args = sys.argv[1:]
     model = args[0] if args and not args[0].startswith("--") else "plane-strain"
@@ -72,16 +69,13 @@ def main() -> None:
         meshes = tuple(float(a) for a in args[args.index("--h") + 1:])
     rows = [one(path, h) for h in sorted(meshes, reverse=True)]
     ref = rows[-1]
-    keys = list(rows[0])
     text = [f"Deep insertion, {model} ({path.name}), {date.today()}, {platform.node()} ({platform.machine()}, "
             "1 rank), to 680 um of travel; forces in mN" + (" per mm of blade" if model == "plane-strain" else ""),
-            "", "| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
-    text += ["| " + " | ".join(_cell(r[k]) for k in keys) + " |" for r in rows]
+            "", markdown_table(rows)]
     if len(rows) > 1:
-        text += ["", f"Against h = {ref['h_um']:g} um:", "", "| h_um | " + " | ".join(COMPARED) + " |",
-                 "|" + "---|" * (len(COMPARED) + 1)]
-        text += ["| " + " | ".join([_cell(r["h_um"])] + [f"{100 * (r[k] / ref[k] - 1):+.1f} %" for k in COMPARED])
-                 + " |" for r in rows[:-1]]
+        errors = [dict(h_um=r["h_um"], **{k: f"{100 * (r[k] / ref[k] - 1):+.1f} %" for k in COMPARED})
+                  for r in rows[:-1]]
+        text += ["", f"Against h = {ref['h_um']:g} um:", "", markdown_table(errors)]
     out = Path(__file__).resolve().parent / "output"
     out.mkdir(exist_ok=True)
     (out / f"deep_{model}.md").write_text("\n".join(text) + "\n")
