@@ -329,65 +329,64 @@ ENERGY_TERMS = ("elastic_energy_mJ", "contact_energy_mJ", "cohesive_stored_mJ", 
 
 class ContactAccount:
     """The augmented Lagrangian's contact in the energy audit (mJ, the modelled part): the work done into the contact
-    over the run, step by step. A step solved at one lambda (no Uzawa pass within it) puts
-    Psi_lambda(end) - Psi_lambda(start) into it, both at that lambda: at a fixed lambda the contact force derives from
-    the potential Psi_lambda of :mod:`skinfem.contact`, and Uzawa's update between steps changes the pressure at a
-    fixed state, which does no work. A step whose lambda changed within it started from a state that never stood at
-    its final lambda; it is counted by the trapezoid rule between its two accepted states instead: the needle's
-    contact force times its travel, less the contact's nodal forces (-dPsi/du at each end, with the lambda that end
-    was solved with) on the step's displacement. (Psi at the last step alone forgets every earlier step; the
-    trapezoid alone misjudges a snap, where the contact nodes jump.) Holds the last accepted state, the needle's
-    position then and that state's nodal contact force (its state)."""
+    over the run, step by step. Psi_lambda of :mod:`skinfem.contact` is the contact's potential at a fixed lambda;
+    along a path on which lambda changes too, the work into the contact is the change of Psi (each state at its own
+    lambda) less the integral of dPsi/dlambda = (p - lambda)/k over lambda's change. A step solved at one lambda
+    (no Uzawa pass within it: lambda changed once, at its start, at a fixed state) puts Psi_lambda(end) -
+    Psi_lambda(start) into it, both at that lambda, the update's integral being exact there. A step whose passes
+    changed lambda within it is counted along the path its accepted ends span: Psi at each end at the lambda it was
+    solved with, less the lambda-integral by the trapezoid rule between the two ends. (Psi at the last step alone
+    forgets every earlier step's work; the chain of a step's solves counts the passes' relaxation; the trapezoid of
+    the nodal forces misjudges the contact's nodes sliding round the tip or jumping at a snap.) Holds the last
+    accepted state, the needle's position then and the lambda it was solved with (its state)."""
 
     def __init__(self, problem: Problem, w):
         if problem.multiplier is None:
             raise ValueError("the contact account is the augmented Lagrangian's: this problem has no multiplier")
         self.p, self.w, self.multiplier = problem, w, problem.multiplier
-        V = w.function_space
-        self.nown = V.dofmap.index_map.size_local * V.dofmap.index_map_bs
-        self.start = dolfinx.fem.Function(V, name="contact_account_start")  # the last accepted displacement (mm)
+        lam = self.multiplier.field
+        self.start = dolfinx.fem.Function(w.function_space, name="contact_account_start")  # the last accepted (mm)
         self.start.x.array[:] = w.x.array
-        self.force_start = dolfinx.fem.Function(V, name="contact_account_force")  # its dPsi/du (N), owned dofs
+        self.lam_start = dolfinx.fem.Function(lam.function_space, name="contact_account_lambda")  # its lambda (MPa)
+        self.lam_start.x.array[:] = lam.x.array
         self.tip = dolfinx.fem.Constant(problem.model.mesh, float(problem.tip.value))
-        then = dataclasses.replace(problem.contact, tip_height=self.tip)  # the needle where the step began
-        self.psi_start = compile_form(problem.on_surface(then.energy_density(problem.kin.position(self.start))))
+        contact = problem.contact
+        now = contact  # the step's lambda and needle
+        then = dataclasses.replace(contact, tip_height=self.tip)  # the needle where the step began
+        solved = dataclasses.replace(then, multiplier=self.lam_start)  # and the lambda the start was solved with
+        x_a, x_b = problem.kin.position(self.start), problem.kin.position(w)
+        self.psi_now_start = compile_form(problem.on_surface(then.energy_density(x_a)))
+        self.psi_solved_start = compile_form(problem.on_surface(solved.energy_density(x_a)))
         self.psi_end = compile_form(problem.contact_energy(w))
-        self.residual = compile_form(ufl.derivative(problem.contact_energy(w), w, ufl.TestFunction(V)))
-        self.vec = dolfinx.fem.petsc.create_vector(self.residual)
-        self.total = dict(energy=0.0, needle_force=0.0)
+        k = contact.penalty
+        slope = 0.5 * ((solved.pressure(x_a) - self.lam_start) + (now.pressure(x_b) - lam)) / k
+        self.lam_integral = compile_form(problem.on_surface(slope * (lam - self.lam_start)))
+        self.total = dict(energy=0.0)
 
     @property
     def energy(self) -> float:
         return self.total["energy"]
 
-    def advance(self, travel: float, needle_force: float, needle_force_next: float) -> None:
-        """At an accepted step of ``travel`` (mm): add its work into the contact. ``needle_force`` (N, the modelled
-        part's contact force on the needle at the step's end, as the needle's work counts it) and
-        ``needle_force_next`` (N, the one the next step starts from) serve the trapezoid; the step's state becomes
-        the next one's start."""
-        n = self.nown
-        r = assemble_vector(self.vec, self.residual).array_r[:n]
+    def advance(self) -> None:
+        """At an accepted step: add its work into the contact; its state becomes the next step's start."""
         if self.multiplier.passes == 0:
-            work = assemble_scalar(self.psi_end) - assemble_scalar(self.psi_start)
+            work = assemble_scalar(self.psi_end) - assemble_scalar(self.psi_now_start)
         else:
-            du = self.w.x.array[:n] - self.start.x.array[:n]
-            skin = self.w.function_space.mesh.comm.allreduce(
-                -0.5 * float(np.dot(r + self.force_start.x.array[:n], du)), op=MPI.SUM)
-            work = 0.5 * (self.total["needle_force"] + needle_force) * travel - skin
+            work = (assemble_scalar(self.psi_end) - assemble_scalar(self.psi_solved_start)
+                    - assemble_scalar(self.lam_integral))
         self.total["energy"] += work
-        self.total["needle_force"] = needle_force_next
         self.start.x.array[:] = self.w.x.array
-        self.force_start.x.array[:n] = r
+        self.lam_start.x.array[:] = self.multiplier.field.x.array
         self.tip.value = float(self.p.tip.value)
 
     def state(self) -> dict:
-        return {**self.total, "tip": float(self.tip.value), "start": self.start, "force": self.force_start}
+        return {**self.total, "tip": float(self.tip.value), "start": self.start, "lambda": self.lam_start}
 
     def load_state(self, state: dict) -> None:
-        self.total.update(energy=float(state["energy"]), needle_force=float(state["needle_force"]))
+        self.total.update(energy=float(state["energy"]))
         self.tip.value = state["tip"]
         self.start.x.array[:] = state["start"].x.array
-        self.force_start.x.array[:] = state["force"].x.array
+        self.lam_start.x.array[:] = state["lambda"].x.array
 
 
 class EnergyAudit(Quantity):
@@ -428,10 +427,8 @@ class EnergyAudit(Quantity):
     def measure(self, step: Step, row: dict) -> dict:
         k, ext, hybrid = self.k, self.ext, self.hybrid
         loaded = hybrid.loaded_force if hybrid and hybrid.loaded_force is not None else row["reaction_force_N"]
-        if self.account is not None:  # the contact's part of the needle force: the whole less friction's
-            friction = row["friction_force_N"]
-            self.account.advance(step.travel - ext["travel"], (loaded - friction) / k,
-                                 (row["reaction_force_N"] - friction) / k)
+        if self.account is not None:
+            self.account.advance()
         ext["W"] += 0.5 * (ext["force"] + loaded) * (step.travel - ext["travel"])
         ext["travel"], ext["force"] = step.travel, row["reaction_force_N"]
         energies = {key: k * val for key, val in self.stored().items()}

@@ -103,10 +103,11 @@ def test_augmented_lagrangian_takes_the_penalty_out_of_the_force():
 def test_augmented_lagrangian_energy_audit_closes_as_the_steps_shrink():
     """Frictionless elastic indentation stores the needle's work as strain energy: the audit's residual is then the
     trapezoids' error, of second order in the step. With the augmented Lagrangian's contact counted as the work done
-    into it step by step (at each step's own multipliers; by the trapezoid rule where Uzawa's passes to 1 nm change
-    them within a step), the residual at R/5 is below 0.5 % with 12 steps and falls more than 3x from 6 to 12, as the
-    pure penalty's does, and the contact, near its impenetrable limit, holds less than 1 % of the work; the value of
-    the last step's contact potential in its place left -2.8 % and -2.2 % (first order)."""
+    into it step by step (at each step's own multipliers; where Uzawa's passes to 1 nm change them within a step, the
+    potential's change less its multiplier-integral), the residual at R/5 is below 0.5 % with 12 steps and falls more
+    than 3x from 6 to 12, as the pure penalty's does, and the contact, near its impenetrable limit, holds less than
+    1 % of the work; the value of the last step's contact potential in its place left -2.8 % and -2.2 % (first
+    order)."""
     def audit(steps, **contact):
         d = R_TIP / 5
         r = _quiet(half_space(depth=d, h=0.002, contact=dict(penalty_factor=2.0, **contact),
