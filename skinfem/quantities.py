@@ -350,8 +350,7 @@ class ContactAccount:
         self.lam_start = dolfinx.fem.Function(lam.function_space, name="contact_account_lambda")  # its lambda (MPa)
         self.lam_start.x.array[:] = lam.x.array
         self.tip = dolfinx.fem.Constant(problem.model.mesh, float(problem.tip.value))
-        contact = problem.contact
-        now = contact  # the step's lambda and needle
+        contact = problem.contact  # the step's lambda and needle
         then = dataclasses.replace(contact, tip_height=self.tip)  # the needle where the step began
         solved = dataclasses.replace(then, multiplier=self.lam_start)  # and the lambda the start was solved with
         x_a, x_b = problem.kin.position(self.start), problem.kin.position(w)
@@ -359,13 +358,9 @@ class ContactAccount:
         self.psi_solved_start = compile_form(problem.on_surface(solved.energy_density(x_a)))
         self.psi_end = compile_form(problem.contact_energy(w))
         k = contact.penalty
-        slope = 0.5 * ((solved.pressure(x_a) - self.lam_start) + (now.pressure(x_b) - lam)) / k
+        slope = 0.5 * ((solved.pressure(x_a) - self.lam_start) + (contact.pressure(x_b) - lam)) / k
         self.lam_integral = compile_form(problem.on_surface(slope * (lam - self.lam_start)))
-        self.total = dict(energy=0.0)
-
-    @property
-    def energy(self) -> float:
-        return self.total["energy"]
+        self.energy = 0.0
 
     def advance(self) -> None:
         """At an accepted step: add its work into the contact; its state becomes the next step's start."""
@@ -374,16 +369,16 @@ class ContactAccount:
         else:
             work = (assemble_scalar(self.psi_end) - assemble_scalar(self.psi_solved_start)
                     - assemble_scalar(self.lam_integral))
-        self.total["energy"] += work
+        self.energy += work
         self.start.x.array[:] = self.w.x.array
         self.lam_start.x.array[:] = self.multiplier.field.x.array
         self.tip.value = float(self.p.tip.value)
 
     def state(self) -> dict:
-        return {**self.total, "tip": float(self.tip.value), "start": self.start, "lambda": self.lam_start}
+        return {"energy": self.energy, "tip": float(self.tip.value), "start": self.start, "lambda": self.lam_start}
 
     def load_state(self, state: dict) -> None:
-        self.total.update(energy=float(state["energy"]))
+        self.energy = float(state["energy"])
         self.tip.value = state["tip"]
         self.start.x.array[:] = state["start"].x.array
         self.lam_start.x.array[:] = state["lambda"].x.array
@@ -426,9 +421,9 @@ class EnergyAudit(Quantity):
 
     def measure(self, step: Step, row: dict) -> dict:
         k, ext, hybrid = self.k, self.ext, self.hybrid
-        loaded = hybrid.loaded_force if hybrid and hybrid.loaded_force is not None else row["reaction_force_N"]
         if self.account is not None:
             self.account.advance()
+        loaded = hybrid.loaded_force if hybrid and hybrid.loaded_force is not None else row["reaction_force_N"]
         ext["W"] += 0.5 * (ext["force"] + loaded) * (step.travel - ext["travel"])
         ext["travel"], ext["force"] = step.travel, row["reaction_force_N"]
         energies = {key: k * val for key, val in self.stored().items()}
