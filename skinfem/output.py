@@ -6,6 +6,7 @@ Units in every file: mm, N, MPa, s (column names carry them)."""
 from __future__ import annotations
 
 import csv
+import re
 from pathlib import Path
 
 import dolfinx
@@ -96,6 +97,18 @@ def _quiet_hdf5() -> None:
         pass  # the stack is then printed: noisy, not wrong
 
 
+_STEP_FILE = re.compile(r"step_(\d+)\.")
+
+
+def drop_outputs_after(folder: Path, start: int) -> None:
+    """Delete the files of ``folder`` (a run's ``fields/``) of outputs after number ``start``: those a resumed run
+    writes again, with whatever a killed write left beside them (``step_000008.h5.locktest``). Other files stay."""
+    for path in folder.glob("step_*"):
+        m = _STEP_FILE.match(path.name)
+        if m and int(m.group(1)) > start:
+            path.unlink(missing_ok=True)
+
+
 class Fields:
     """Fields for ParaView: displacement (mm, P1), von Mises stress (MPa, per cell), layer index, contact pressure
     (MPa), and (with cracks) the damage of the crack faces, (with a consumed core) its eroded cells.
@@ -111,9 +124,7 @@ class Fields:
         _quiet_hdf5()
         if self.comm.rank == 0:
             self.folder.mkdir(exist_ok=True)
-            for old in self.folder.glob("step_*"):  # outputs after the checkpoint a resumed run starts from
-                if int(old.stem.split("_")[1]) > start:
-                    old.unlink()
+            drop_outputs_after(self.folder, start)
         self.comm.barrier()
         self.count = start
         self._mesh_grid: str | None = None  # the mesh's grid, as the master's text

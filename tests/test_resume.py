@@ -185,3 +185,17 @@ def test_a_checkpoint_from_before_a_column_resumes_with_nan_in_it(tmp_path):
     assert len(resumed.rows) > len(rows) and np.isnan(column[: len(rows)]).all()
     assert np.isfinite(column[len(rows):]).all() and np.isnan(resumed.failed_newton)
     assert "not counted before the checkpoint" in said[-1]
+
+
+def test_a_resume_clears_what_a_killed_write_left_in_the_fields_folder(tmp_path):
+    """A run killed while HDF5 opened an output file leaves beside it a lock-test file (``step_<n>.h5.locktest``,
+    seen in CI with 2 ranks): the resume deletes it with the outputs it writes again, and leaves other files alone."""
+    out = tmp_path / "r"
+    sets = sum((["--set", o] for o in ["motion.final_depth_mm=0.02", *COMMON]), [])
+    kept = _kill_after(_cmd(1, *sets, "--out", str(out)), out / "history.csv", 8)
+    fields = out / "fields"
+    stray, other = fields / f"step_{kept + 1:06d}.h5.locktest", fields / "notes.txt"
+    stray.write_bytes(b"")
+    other.write_text("the user's")
+    resumed = run(load_run_scene(out / "scene.toml"), out, resume=True, log=lambda s: None)
+    assert len(resumed.rows) > kept and not stray.exists() and other.read_text() == "the user's"
