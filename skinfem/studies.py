@@ -15,9 +15,11 @@ the share of the needle's length below the deformed surface.
   about 0.5 s, dermis bottom at about 2.5 s at 0.36 mm/s).
 - ``speed``: the paper's Table 3 speeds (0.01 ... 1 mm/s, ramped in the scene's ramp time) to the scene's final
   depth, three ways: elastic skin with the analysis chosen automatically (quasi-static at these speeds), elastic
-  skin with implicit dynamics (inertia), and viscoelastic skin quasi-statically (viscosity); the paper's simulated
-  time and the travel it implies beside each speed. Also ``speed.png`` (force at one depth against speed),
-  ``speed_force_time.png`` and ``speed_force_depth.png`` (the runs' force histories).
+  skin with implicit dynamics (inertia), and viscoelastic skin quasi-statically (viscosity); a scene that names its
+  analysis (the deep scenes: dynamics crosses their erosion snaps) two ways, elastic and viscoelastic, with it. The
+  paper's simulated time and the travel it implies beside each speed; ``vs_elastic``: the force at one depth against
+  the same speed's elastic run (the quasi-static one when the analysis is automatic). Also ``speed.png`` (force at
+  one depth against speed), ``speed_force_time.png`` and ``speed_force_depth.png`` (the runs' force histories).
 - ``depth-speed``: the depth reached in 2.5 s at each Table 3 speed (the paper's Fig. 6), with the crack extent.
 - ``impact``: a needle of 1 mg (the paper's) and a 100 mg patch-like mass fired at 1, 2, 5, 10, 20 m/s into the
   scene's skin: deepest point, peak force, how the run ended, energy given to the skin. Also ``impact.png``.
@@ -159,15 +161,16 @@ def speed(scene_path, overrides, out: Path, overwrite: bool = False) -> list[dic
         raise SceneError(f"the speed study prescribes the needle's speed: motion.drive = {base.motion.drive!r} "
                          "should be 'velocity'")
     ramp = base.motion.ramp_time_s
+    ways = _speed_ways(base.solver.analysis)
     variants = []
     for v, t in TABLE3.items():
         paper = dict(speed_mm_per_s=v, paper_time_s=t, paper_travel_mm=v * (t - 0.5 * 0.1),
                      paper_max_force_N=7.0 if v == 1.0 else "")
         common = [f"motion.velocity_mm_per_s={v}", f"motion.ramp_time_s={ramp}"]
-        variants += [(f"elastic-auto-{v}", common + ['solver.analysis="auto"'], dict(paper, skin="elastic")),
-                     (f"elastic-dynamic-{v}", common + ['solver.analysis="dynamic"'], dict(paper, skin="elastic")),
-                     (f"viscoelastic-{v}", common + ['solver.analysis="auto"'] + visco,
-                      dict(paper, skin="viscoelastic"))]
+        variants += [(f"{way}-{v}", common + [f'solver.analysis="{analysis}"'] + (visco if viscous else []),
+                      dict(paper, skin="viscoelastic" if viscous else "elastic"))
+                     for way, analysis, viscous in ways]
+    reference = ways[0][0]  # the elastic run each speed's forces are compared with
     table, results = _run_variants("speed", variants, scene_path, overrides, out, overwrite)
     # forces compared at one depth: the shallowest end of all runs (a dynamic run reports the alpha-level depth)
     d_ref = min((res.rows[-1]["needle_depth_mm"] for res in results if res.rows), default=0.0)
@@ -177,17 +180,18 @@ def speed(scene_path, overrides, out: Path, overwrite: bool = False) -> list[dic
         row["depth_at_end_mm"] = result.rows[-1]["needle_depth_mm"] if result.rows else ""
         row["reference_depth_mm"] = d_ref
         row["force_at_reference_depth"] = force_at_depth(result.rows, d_ref)
-        if row["variant"].startswith("elastic-auto"):
+        if row["variant"].startswith(reference + "-"):
             ref[row["speed_mm_per_s"]] = row["force_at_reference_depth"]
-    slowest = next((r for r in table if r["variant"] == f"viscoelastic-{min(TABLE3)}"), None)
+    viscous = next(way for way, _, v in ways if v)
+    slowest = next((r for r in table if r["variant"] == f"{viscous}-{min(TABLE3)}"), None)
     for row in table:
         f = row["force_at_reference_depth"]
         if ref.get(row["speed_mm_per_s"]) and f != "":
-            row["vs_elastic_quasi_static"] = f / ref[row["speed_mm_per_s"]] - 1.0
+            row["vs_elastic"] = f / ref[row["speed_mm_per_s"]] - 1.0  # the same speed's first elastic way
         if slowest and row["variant"].startswith("viscoelastic") and slowest["force_at_reference_depth"] and f != "":
             row["vs_slowest_viscoelastic"] = f / slowest["force_at_reference_depth"] - 1.0
     _write("speed", table, out)
-    _speed_plot(table, out / "speed.png", base.title)
+    _speed_plot(table, ways, out / "speed.png", base.title)
     curves = [(r["variant"], res.rows) for r, res in zip(table, results)]
     _curves_plot(curves, out / "speed_force_time.png", base.title, x="time_s")
     _curves_plot(curves, out / "speed_force_depth.png", base.title)
@@ -210,10 +214,21 @@ def _curves_plot(curves: list[tuple[str, list[dict]]], path, title, x: str = "ne
             ax.set_ylabel("reaction force (mN)")
 
 
-def _speed_plot(table, path, title):
+def _speed_ways(analysis: str) -> list[tuple[str, str, bool]]:
+    """The speed study's ways to run each speed: (label, solver.analysis, viscoelastic). A scene that leaves its
+    analysis to the automatic choice is run elastic with it (quasi-static at these speeds), elastic with implicit
+    dynamics, and viscoelastic with the automatic choice; a scene that names its analysis (a deep scene, whose
+    eroded rows are snaps only dynamics crosses) is run elastic and viscoelastic with it."""
+    if analysis == "auto":
+        return [("elastic-auto", "auto", False), ("elastic-dynamic", "dynamic", False), ("viscoelastic", "auto", True)]
+    return [(f"elastic-{analysis}", analysis, False), (f"viscoelastic-{analysis}", analysis, True)]
+
+
+def _speed_plot(table, ways, path, title):
     with figure(path, title) as ax:
-        for prefix, label in (("elastic-auto", "elastic, quasi-static"), ("elastic-dynamic", "elastic, dynamic"),
-                              ("viscoelastic", "viscoelastic (illustrative Prony)")):
+        names = {"elastic-auto": "elastic, quasi-static", "elastic-dynamic": "elastic, dynamic",
+                 "viscoelastic": "viscoelastic (illustrative Prony)"}
+        for prefix, label in ((way, names.get(way, way.replace("-", ", "))) for way, _, _ in ways):
             pts = [(r["speed_mm_per_s"], r["force_at_reference_depth"]) for r in table
                    if r["variant"].startswith(prefix + "-") and r["force_at_reference_depth"] != ""]
             if pts:

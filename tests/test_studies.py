@@ -26,9 +26,9 @@ def test_speed_study_from_the_command_line(tmp_path):
     for png in ("speed.png", "speed_force_time.png", "speed_force_depth.png"):
         assert (tmp_path / png).stat().st_size > 5000
     elastic = [r for r in rows if r["variant"].startswith("elastic")]
-    assert all(abs(float(r["vs_elastic_quasi_static"])) < 0.01 for r in elastic)
+    assert all(abs(float(r["vs_elastic"])) < 0.01 for r in elastic)
     assert {r["analysis"] for r in rows if "auto" in r["variant"]} == {"quasi-static"}
-    visco = [float(r["vs_elastic_quasi_static"]) for r in rows if r["variant"].startswith("viscoelastic")]
+    visco = [float(r["vs_elastic"]) for r in rows if r["variant"].startswith("viscoelastic")]
     assert all(b > a for a, b in zip(visco, visco[1:]))  # faster is stiffer
     g_inf = 0.5  # the study's series relaxes half of the isochoric stiffness
     assert -(1 - g_inf) < visco[0] and visco[-1] < 0.0
