@@ -470,8 +470,9 @@ class Kinematics(Quantity):
 
 class Effort(Quantity):
     """The step's Newton iterations (of the attempt kept, and of the attempts that failed and were cut back), Krylov
-    iterations and cut-backs, its size (s) and the wall time since the run began (s; a resumed run's continues from
-    its checkpoint's). Accumulates the run's totals (its state)."""
+    iterations, cut-backs and the contact multiplier's Uzawa passes (solves after the first in the attempt kept), its
+    size (s) and the wall time since the run began (s; a resumed run's continues from its checkpoint's). Accumulates
+    the run's totals (its state)."""
 
     def __init__(self, t_start: float):
         self.t_start = t_start
@@ -483,7 +484,8 @@ class Effort(Quantity):
         return time.perf_counter() - self.t_start
 
     def columns(self) -> list[str]:
-        return ["newton_iterations", "krylov_iterations", "cutbacks", "failed_newton_iterations", "dt_s", "wall_s"]
+        return ["newton_iterations", "krylov_iterations", "cutbacks", "failed_newton_iterations", "contact_passes",
+                "dt_s", "wall_s"]
 
     def measure(self, step: Step, row: dict) -> dict:
         info = step.info
@@ -492,7 +494,8 @@ class Effort(Quantity):
         self.totals["cutbacks"] += info.cutbacks
         self.totals["failed_newton"] += info.failed_newton
         return dict(newton_iterations=info.newton, krylov_iterations=info.krylov, cutbacks=info.cutbacks,
-                    failed_newton_iterations=info.failed_newton, dt_s=info.dt, wall_s=self.wall())
+                    failed_newton_iterations=info.failed_newton, contact_passes=info.passes, dt_s=info.dt,
+                    wall_s=self.wall())
 
     def state(self) -> dict:
         return dict(self.totals, wall=self.wall())

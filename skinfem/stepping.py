@@ -46,6 +46,7 @@ class StepInfo:
     hold_next: int = 0  # easy steps still needed before the step may grow (after a cut-back)
     recall_next: float = 0.0  # the step that crossed the last snap (s; 0: none yet), with ``recall``
     failed_newton: int = 0  # Newton iterations of the attempts that failed and were cut back (``newton``: the one kept)
+    passes: int = 0  # the constraint's passes in the attempt kept (each one solve more, its iterations in ``newton``)
 
 
 @dataclass
@@ -137,8 +138,9 @@ class Stepper(ABC):
             while True:
                 try:
                     self.predict(t, step)
-                    stats = self.solve(t, step)
+                    stats, passes = self.solve(t, step), 0
                     while constraint is not None and constraint.augment(self.trial_balanced()):
+                        passes += 1
                         more = self.solve(t, step)
                         stats.newton += more.newton
                         stats.settle_newton += more.newton
@@ -182,7 +184,7 @@ class Stepper(ABC):
             else:  # a hard or cut-back step, or too soon after one: go on with the step that worked
                 dt = min(step, control.dt_max)
             info = StepInfo(n, t_new, step, stats.newton, stats.krylov, cutbacks, time.perf_counter() - start, is_out,
-                            dt, hold, recalled, failed)
+                            dt, hold, recalled, failed, passes)
             infos.append(info)
             t = t_new
             if on_step is not None and (reason := on_step(info)):

@@ -83,21 +83,24 @@ def test_augmented_lagrangian_takes_the_penalty_out_of_the_force():
     augmented Lagrangian with the same soft penalty, its Uzawa passes held to 1 nm, comes within 0.3 % of the stiff
     one with every node within the tolerance at every step; with its once-a-step update only (the default
     tolerance, 2 % of R, is not reached), the penetration left is that of a step's pressure increment: within 3 %,
-    and at R/5 less than a third of the penalty's."""
+    and at R/5 less than a third of the penalty's. The history counts the passes: one or more in every step of the
+    1 nm run (a soft penalty's first solve leaves far more), none in the once-a-step run's."""
     def final(**contact):
         r = _quiet(half_space(depth=R_TIP / 5, h=0.002, contact=contact, **NEO_HOOKE))
         return r.rows[-1]["reaction_force_N"], r.rows[-1]["max_penetration_mm"], max(
-            row["max_penetration_mm"] for row in r.rows)
+            row["max_penetration_mm"] for row in r.rows), [row["contact_passes"] for row in r.rows]
 
-    stiff, _, _ = final(penalty_factor=500.0)
-    soft, soft_pen, _ = final(penalty_factor=2.0)
-    augmented, _, pen = final(penalty_factor=2.0, enforcement="augmented-lagrangian", penetration_tolerance_mm=1e-6)
-    lagged, lagged_pen, _ = final(penalty_factor=2.0, enforcement="augmented-lagrangian")
+    stiff, _, _, none = final(penalty_factor=500.0)
+    soft, soft_pen, _, _ = final(penalty_factor=2.0)
+    augmented, _, pen, passes = final(penalty_factor=2.0, enforcement="augmented-lagrangian",
+                                      penetration_tolerance_mm=1e-6)
+    lagged, lagged_pen, _, lagged_passes = final(penalty_factor=2.0, enforcement="augmented-lagrangian")
     assert soft / stiff - 1.0 < -0.05
     assert abs(augmented / stiff - 1.0) < 0.003
     assert pen <= 1e-6
     assert abs(lagged / stiff - 1.0) < 0.03 and abs(lagged / stiff - 1.0) < abs(soft / stiff - 1.0) / 3
     assert lagged_pen < soft_pen / 3
+    assert min(passes) >= 1 and max(lagged_passes) == 0 == max(none)
 
 
 def test_augmented_lagrangian_energy_audit_closes_as_the_steps_shrink():
