@@ -30,8 +30,9 @@ def _parser() -> argparse.ArgumentParser:
                        help="override a scene field (TOML value), e.g. --set needle.tip_radius_mm=0.01")
         s.add_argument("--force", action="store_true",
                        help="run a scene whose estimated cost (cells, DOFs, memory, output) exceeds the budget")
-        if name == "run":
+        if name in ("run", "study"):
             s.add_argument("--quiet", action="store_true", help="no progress line or step lines")
+        if name == "run":
             s.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its last checkpoint (its "
                            "scene.toml, on any number of ranks); no SCENE, --set or --out")
         if name == "sweep":
@@ -117,7 +118,7 @@ def _main(args) -> int:
         if args.command == "study":
             from .studies import STUDIES
 
-            STUDIES[args.study](args.scene, args.overrides, Path(args.out), overwrite=args.overwrite)
+            STUDIES[args.study](args.scene, args.overrides, Path(args.out), overwrite=args.overwrite, quiet=args.quiet)
             return 0
         from .checkpoint import CheckpointError
         from .simulation import RunError, run

@@ -439,11 +439,11 @@ def check_multiplier(problem: Problem, w, t_last: float, dt: float) -> None:
         raise SteppingError(msg, t_last, dt, msg)
 
 
-def run_or_stop(scene, out=None, log=None) -> tuple[RunResult, str]:
+def run_or_stop(scene, out=None, log=None, quiet: bool = False) -> tuple[RunResult, str]:
     """Run ``scene``; (result, status): status is "completed", or where and why the run stopped (its history up to
     there is in the result), for studies and benchmarks that report a stopped variant instead of failing."""
     try:
-        return run(scene, out, log=log), "completed"
+        return run(scene, out, log=log, quiet=quiet), "completed"
     except RunError as err:
         return err.result, str(err).split(":")[0]
 

@@ -71,7 +71,7 @@ def _stroke(scene, rows: list[dict], backing) -> dict:
 
 
 def _run_variants(name: str, variants: list[tuple[str, list[str], dict]], scene_path, overrides, out: Path,
-                  overwrite: bool = False):
+                  overwrite: bool = False, quiet: bool = False):
     """Run each (label, overrides, paper values) variant; write the table as it grows. Returns (table, results).
     A variant whose scene does not validate (e.g. a mesh too coarse for a smaller tip) is a row saying why, with
     an empty result; the others still run."""
@@ -94,7 +94,7 @@ def _run_variants(name: str, variants: list[tuple[str, list[str], dict]], scene_
             results.append(RunResult(rows=[], dofs=0, steps=0, newton=0, krylov=0, cutbacks=0, wall=0.0, out=None))
             _write(name, table, out)
             continue
-        result, status = run_or_stop(scene, out / label)
+        result, status = run_or_stop(scene, out / label, quiet=quiet)
         if status != "completed":
             _say(f"skinfem study {name}: {label}: {status}")
         row = _summarise(label, scene, result, "" if status == "completed" else status)
@@ -122,22 +122,24 @@ def _write(name: str, table: list[dict], out: Path) -> None:
 
 
 def tip_radius(scene_path, overrides, out: Path, shapes: tuple[str, ...] | None = None,
-               overwrite: bool = False) -> list[dict]:
+               overwrite: bool = False, quiet: bool = False) -> list[dict]:
     """Table 4's tip radii with the scene's needle shape, or with each of ``shapes``."""
     variants = []
     for shape in shapes or (load_scene(scene_path, overrides).needle.shape,):
         for r_um, (force, stress) in TABLE4.items():
             extra = [f"needle.tip_radius_mm={r_um * 1e-3}"] + ([f"needle.shape={shape}"] if shapes else [])
             variants.append((f"{shape}-{r_um}um", extra, dict(paper_max_force_N=force, paper_max_stress_MPa=stress)))
-    return _run_variants("tip_shape" if shapes else "tip_radius", variants, scene_path, overrides, out, overwrite)[0]
+    name = "tip_shape" if shapes else "tip_radius"
+    return _run_variants(name, variants, scene_path, overrides, out, overwrite, quiet)[0]
 
 
-def depth_time(scene_path, overrides, out: Path, overwrite: bool = False) -> list[dict]:
+def depth_time(scene_path, overrides, out: Path, overwrite: bool = False, quiet: bool = False) -> list[dict]:
     """One run; also ``depth_time.png``: tip depth and crack extent against time, the paper's Fig. 5 times marked."""
     from .output import depth_time_plot
 
     paper = dict(paper_epidermis_passed_s=0.5, paper_dermis_bottom_s=2.5)
-    table, (result,) = _run_variants("depth_time", [("run", [], paper)], scene_path, overrides, out, overwrite)
+    table, (result,) = _run_variants("depth_time", [("run", [], paper)], scene_path, overrides, out, overwrite,
+                                       quiet)
     scene = load_scene(scene_path, overrides)
     if result.rows:
         depth_time_plot(result.rows, out / "depth_time.png", scene.title, scene.skin.layers[0].thickness_mm,
@@ -154,7 +156,7 @@ IMPACT_SPEEDS_M_PER_S = (1.0, 2.0, 5.0, 10.0, 20.0)
 IMPACT_MASSES_MG = (1.0, 100.0)
 
 
-def speed(scene_path, overrides, out: Path, overwrite: bool = False) -> list[dict]:
+def speed(scene_path, overrides, out: Path, overwrite: bool = False, quiet: bool = False) -> list[dict]:
     base = load_scene(scene_path, overrides)
     visco = [f"skin.layers.{i}.prony={STUDY_PRONY}" for i, layer in enumerate(base.skin.layers) if not layer.prony]
     if base.motion.drive != "velocity":
@@ -171,7 +173,7 @@ def speed(scene_path, overrides, out: Path, overwrite: bool = False) -> list[dic
                       dict(paper, skin="viscoelastic" if viscous else "elastic"))
                      for way, analysis, viscous in ways]
     reference = ways[0][0]  # the elastic run each speed's forces are compared with
-    table, results = _run_variants("speed", variants, scene_path, overrides, out, overwrite)
+    table, results = _run_variants("speed", variants, scene_path, overrides, out, overwrite, quiet)
     # forces compared at one depth: the shallowest end of all runs (a dynamic run reports the alpha-level depth)
     d_ref = min((res.rows[-1]["needle_depth_mm"] for res in results if res.rows), default=0.0)
     ref = {}
@@ -240,7 +242,7 @@ def _speed_plot(table, ways, path, title):
         ax.set_ylabel(f"reaction force at {table[0]['reference_depth_mm'] * 1e3:.1f} um (N)")
 
 
-def impact(scene_path, overrides, out: Path, overwrite: bool = False) -> list[dict]:
+def impact(scene_path, overrides, out: Path, overwrite: bool = False, quiet: bool = False) -> list[dict]:
     base = load_scene(scene_path, overrides)
     depth = base.motion.final_depth_mm or 0.3
     variants = []
@@ -253,7 +255,7 @@ def impact(scene_path, overrides, out: Path, overwrite: bool = False) -> list[di
             variants.append((f"m{m:g}mg-v{v_ms:g}", [motion, 'solver.analysis="auto"', f"solver.dt_max_s={step}",
                                                      f"solver.dt_initial_s={step / 2}"],
                              dict(mass_mg=m, impact_velocity_m_per_s=v_ms)))
-    table, results = _run_variants("impact", variants, scene_path, overrides, out, overwrite)
+    table, results = _run_variants("impact", variants, scene_path, overrides, out, overwrite, quiet)
     for row, result in zip(table, results):
         rows = result.rows
         e0 = 0.5 * row["mass_mg"] * 1e-9 * (row["impact_velocity_m_per_s"] * 1e3) ** 2
@@ -284,7 +286,7 @@ def _impact_plot(table, path, title):
             ax.set_xlabel("impact velocity (m/s)")
 
 
-def depth_speed(scene_path, overrides, out: Path, overwrite: bool = False) -> list[dict]:
+def depth_speed(scene_path, overrides, out: Path, overwrite: bool = False, quiet: bool = False) -> list[dict]:
     """The paper's Fig. 6: how deep the needle gets in 2.5 s at each Table 3 speed (0.2 mm/s "just penetrates the
     epidermis" in the paper). Each run ends at 2.5 s or at the scene's final depth; reported: the tip depth
     (prescribed: the travel), and what a designer means by "penetrates": the crack's extent and the layer cut."""
@@ -292,7 +294,7 @@ def depth_speed(scene_path, overrides, out: Path, overwrite: bool = False) -> li
     variants = [(f"v{v}", [f"motion.velocity_mm_per_s={v}", "motion.final_time_s=2.5"],
                  dict(speed_mm_per_s=v, paper_speed_just_through_epidermis_mm_per_s=0.2))
                 for v in TABLE3]
-    table, results = _run_variants("depth_speed", variants, scene_path, overrides, out, overwrite)
+    table, results = _run_variants("depth_speed", variants, scene_path, overrides, out, overwrite, quiet)
     top = base.skin.layers[0].thickness_mm
     for row, result in zip(table, results):
         if result.rows:
@@ -307,7 +309,8 @@ def depth_speed(scene_path, overrides, out: Path, overwrite: bool = False) -> li
 
 STUDIES: dict[str, Callable[..., list[dict]]] = {
     "tip-radius": tip_radius,
-    "tip-shape": lambda s, o, out, overwrite=False: tip_radius(s, o, out, ("rounded-cone", "frustum"), overwrite),
+    "tip-shape": lambda s, o, out, overwrite=False, quiet=False: tip_radius(s, o, out, ("rounded-cone", "frustum"),
+                                                                          overwrite, quiet),
     "depth-time": depth_time,
     "speed": speed,
     "impact": impact,

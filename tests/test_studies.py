@@ -39,9 +39,10 @@ def test_tip_radius_study_reports_a_variant_it_cannot_run(tmp_path):
     """A mesh too coarse for the 5 um tip: that row says why (before any mesh is built), the other radii still run,
     and at equal depth a blunter tip needs more force (Hertz: F ~ R^1/2 d^3/2)."""
     sets = sum((["--set", o] for o in COARSE + ["mesh.size_path_mm=0.008"]), [])
-    p = subprocess.run([sys.executable, "-m", "skinfem", "study", "tip-radius", "--out", str(tmp_path), *sets],
-                       capture_output=True, text=True, cwd=REPO, timeout=900)
+    p = subprocess.run([sys.executable, "-m", "skinfem", "study", "tip-radius", "--quiet", "--out", str(tmp_path),
+                        *sets], capture_output=True, text=True, cwd=REPO, timeout=900)
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    assert "not run" in p.stdout and not any(line.lstrip().startswith("step ") for line in p.stdout.splitlines())
     rows = list(csv.DictReader(open(tmp_path / "tip_radius.csv")))
     assert [r["variant"] for r in rows] == ["rounded-cone-5um", "rounded-cone-10um", "rounded-cone-20um",
                                           "rounded-cone-22um"]
