@@ -195,12 +195,13 @@ def speed(scene_path, overrides, out: Path, overwrite: bool = False, quiet: bool
     _write("speed", table, out)
     _speed_plot(table, ways, out / "speed.png", base.title)
     curves = [(r["variant"], res.rows) for r, res in zip(table, results)]
-    _curves_plot(curves, out / "speed_force_time.png", base.title, x="time_s")
-    _curves_plot(curves, out / "speed_force_depth.png", base.title)
+    per_mm = base.skin.model == "plane-strain"  # a blade's force is per mm of its width
+    _curves_plot(curves, out / "speed_force_time.png", base.title, x="time_s", per_mm=per_mm)
+    _curves_plot(curves, out / "speed_force_depth.png", base.title, per_mm=per_mm)
     return table
 
 
-def _curves_plot(curves: list[tuple[str, list[dict]]], path, title, x: str = "needle_depth_mm"):
+def _curves_plot(curves: list[tuple[str, list[dict]]], path, title, x: str = "needle_depth_mm", per_mm: bool = False):
     """Force against depth (or time) of each run, one panel per variant family."""
     families = list(dict.fromkeys(label.rsplit("-", 1)[0] for label, _ in curves))
     with figure(path, title, panels=len(families), size=(4.2 * len(families), 3.4)) as axes:
@@ -213,7 +214,7 @@ def _curves_plot(curves: list[tuple[str, list[dict]]], path, title, x: str = "ne
             ax.set_xlabel("tip depth (um)" if x.endswith("_mm") else "time (s)")
             if x == "time_s":
                 ax.set_xscale("log")
-            ax.set_ylabel("reaction force (mN)")
+            ax.set_ylabel("reaction force (mN per mm of blade)" if per_mm else "reaction force (mN)")
 
 
 def _speed_ways(analysis: str) -> list[tuple[str, str, bool]]:
@@ -235,11 +236,14 @@ def _speed_plot(table, ways, path, title):
                    if r["variant"].startswith(prefix + "-") and r["force_at_reference_depth"] != ""]
             if pts:
                 ax.plot(*zip(*pts), "o-", label=label)
-        ax.plot([1.0], [7.0], "k*", ms=10, label="paper: ~7 N at 1 mm/s")
+        per_mm = table[0].get("force_unit") == "N/mm"
+        if not per_mm:  # the paper's force is a whole needle's, not a blade's per mm
+            ax.plot([1.0], [7.0], "k*", ms=10, label="paper: ~7 N at 1 mm/s")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("needle speed (mm/s)")
-        ax.set_ylabel(f"reaction force at {table[0]['reference_depth_mm'] * 1e3:.1f} um (N)")
+        unit = "N per mm of blade" if per_mm else "N"
+        ax.set_ylabel(f"reaction force at {table[0]['reference_depth_mm'] * 1e3:.1f} um ({unit})")
 
 
 def impact(scene_path, overrides, out: Path, overwrite: bool = False, quiet: bool = False) -> list[dict]:
