@@ -35,6 +35,23 @@ def test_speed_study_from_the_command_line(tmp_path):
     assert float(rows[-1]["paper_travel_mm"]) == 1.0 * (2.0 - 0.05)  # the paper's 1 mm/s run: 1.95 mm of travel
 
 
+def test_speed_study_keeps_the_analysis_a_scene_names(tmp_path):
+    """A scene that names its analysis (dynamic here, as the deep scenes do for their erosion snaps) is run at each
+    speed elastic and viscoelastic with it: 14 runs, every one dynamic; the elastic force at one depth is the same
+    at every speed (implicit dynamics at v/c_s < 2e-3 adds < 1 %), the viscoelastic one grows with the speed."""
+    sets = sum((["--set", o] for o in COARSE + ['solver.analysis="dynamic"']), [])
+    p = subprocess.run([sys.executable, "-m", "skinfem", "study", "speed", "--quiet", "--out", str(tmp_path), *sets],
+                       capture_output=True, text=True, cwd=REPO, timeout=900)
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    rows = list(csv.DictReader(open(tmp_path / "speed.csv")))
+    assert [r["variant"].rsplit("-", 1)[0] for r in rows] == ["elastic-dynamic", "viscoelastic-dynamic"] * 7
+    assert {r["analysis"] for r in rows} == {"dynamic"} and all(r["status"] == "completed" for r in rows)
+    elastic = [float(r["force_at_reference_depth"]) for r in rows if r["skin"] == "elastic"]
+    assert max(elastic) / min(elastic) - 1.0 < 0.01
+    visco = [float(r["vs_elastic"]) for r in rows if r["skin"] == "viscoelastic"]
+    assert all(b > a for a, b in zip(visco, visco[1:])) and visco[-1] < 0.0
+
+
 def test_tip_radius_study_reports_a_variant_it_cannot_run(tmp_path):
     """A mesh too coarse for the 5 um tip: that row says why (before any mesh is built), the other radii still run,
     and at equal depth a blunter tip needs more force (Hertz: F ~ R^1/2 d^3/2)."""
