@@ -8,7 +8,9 @@ forearm skin, consumed strip, friction 0.3) at h = 12 and 8 um. ``axisymmetric``
 consumed core) at h = 16 and 8 um; the 8 um run takes the better part of an hour.
 
 Prints and writes benchmarks/output/deep_<model>.md: per mesh the DOFs, wall time, steps, Newton iterations (kept +
-in attempts cut back), cut-backs, the insertion force and its travel, the cut on the path at 500 um of travel, the
+in attempts cut back), cut-backs, the insertion force and its travel, the force's means over 200-350 and 400-600 um
+of travel (the force is a sawtooth: in plane strain two meshes may follow two branches of the stroke, 40-55 % apart
+over 200-350 um, docs/findings/deep.md), the cut on the path at 500 um of travel, the
 force and its friction part there, the travel at which the backing meets the skin and the force then, the energy
 residual at 590 um (before the backing) as a share of the work; then each of the coarser meshes' events against
 the finest mesh's. Forces in mN (per mm of blade in plane strain), lengths in um.
@@ -32,12 +34,23 @@ SCENES = {"plane-strain": (DEMOS / "deep_insertion_plane_strain.toml", (0.012, 0
           "axisymmetric": (DEMOS / "deep_insertion.toml", (0.016, 0.008))}
 COMMON = ["output.render=false", "output.xdmf=false", "output.plots=false"]
 #: The quantities compared between meshes (mesh-objective to the deep-insertion issue's 5 % or not).
-COMPARED = ("insertion_force_mN", "insertion_travel_um", "cut_500_um", "backing_travel_um", "backing_force_mN")
+COMPARED = ("insertion_force_mN", "insertion_travel_um", "mean_force_200_350_mN", "mean_force_400_600_mN", "cut_500_um",
+            "backing_travel_um", "backing_force_mN")
 
 
 def _at(rows: list[dict], key: str, travel: float) -> float:
     t = np.array([r["needle_travel_mm"] for r in rows])
     return float(np.interp(travel, t, [r[key] for r in rows])) if rows and t[-1] >= travel else float("nan")
+
+
+def _mean(rows: list[dict], key: str, a: float, b: float) -> float:
+    """The mean of ``key`` over the travel window [a, b] (mm), the history linearly interpolated: a force that is a
+    sawtooth (each eroded row a drop) compares between meshes by its mean, not by its value at one travel."""
+    t = np.array([r["needle_travel_mm"] for r in rows])
+    if not rows or t[-1] < b:
+        return float("nan")
+    s = np.linspace(a, b, 2001)
+    return float(np.interp(s, t, [r[key] for r in rows]).mean())
 
 
 def one(path: Path, h: float) -> dict:
@@ -51,6 +64,8 @@ def one(path: Path, h: float) -> dict:
                newton=f"{r.newton} + {sum(int(x['failed_newton_iterations']) for x in rows)}", cutbacks=r.cutbacks,
                insertion_force_mN=1e3 * ins.reaction_force_N if ins else nan,
                insertion_travel_um=1e3 * ins.needle_travel_mm if ins else nan,
+               mean_force_200_350_mN=1e3 * _mean(rows, "reaction_force_N", 0.2, 0.35),
+               mean_force_400_600_mN=1e3 * _mean(rows, "reaction_force_N", 0.4, 0.6),
                cut_500_um=1e3 * _at(rows, "crack_through_mm", 0.5),
                force_500_mN=1e3 * _at(rows, "reaction_force_N", 0.5),
                friction_500_mN=1e3 * _at(rows, "friction_force_N", 0.5),
