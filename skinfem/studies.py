@@ -190,12 +190,12 @@ def speed(scene_path, overrides, out: Path, overwrite: bool = False, quiet: bool
         f = row["force_at_reference_depth"]
         if ref.get(row["speed_mm_per_s"]) and f != "":
             row["vs_elastic"] = f / ref[row["speed_mm_per_s"]] - 1.0  # the same speed's first elastic way
-        if slowest and row["variant"].startswith("viscoelastic") and slowest["force_at_reference_depth"] and f != "":
+        if slowest and row["skin"] == "viscoelastic" and slowest["force_at_reference_depth"] and f != "":
             row["vs_slowest_viscoelastic"] = f / slowest["force_at_reference_depth"] - 1.0
     _write("speed", table, out)
-    _speed_plot(table, ways, out / "speed.png", base.title)
-    curves = [(r["variant"], res.rows) for r, res in zip(table, results)]
     per_mm = base.skin.model == "plane-strain"  # a blade's force is per mm of its width
+    _speed_plot(table, ways, out / "speed.png", base.title, per_mm)
+    curves = [(r["variant"], res.rows) for r, res in zip(table, results)]
     _curves_plot(curves, out / "speed_force_time.png", base.title, x="time_s", per_mm=per_mm)
     _curves_plot(curves, out / "speed_force_depth.png", base.title, per_mm=per_mm)
     return table
@@ -227,7 +227,7 @@ def _speed_ways(analysis: str) -> list[tuple[str, str, bool]]:
     return [(f"elastic-{analysis}", analysis, False), (f"viscoelastic-{analysis}", analysis, True)]
 
 
-def _speed_plot(table, ways, path, title):
+def _speed_plot(table, ways, path, title, per_mm: bool):
     with figure(path, title) as ax:
         names = {"elastic-auto": "elastic, quasi-static", "elastic-dynamic": "elastic, dynamic",
                  "viscoelastic": "viscoelastic (illustrative Prony)"}
@@ -236,7 +236,6 @@ def _speed_plot(table, ways, path, title):
                    if r["variant"].startswith(prefix + "-") and r["force_at_reference_depth"] != ""]
             if pts:
                 ax.plot(*zip(*pts), "o-", label=label)
-        per_mm = table[0].get("force_unit") == "N/mm"
         if not per_mm:  # the paper's force is a whole needle's, not a blade's per mm
             ax.plot([1.0], [7.0], "k*", ms=10, label="paper: ~7 N at 1 mm/s")
         ax.set_xscale("log")
