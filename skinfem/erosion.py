@@ -32,7 +32,10 @@ the cells it shows; their strain energy at that moment is counted as eroded (dis
 rest releases as they go is not: a quasi-static step loses it (it shows in the energy residual, as the kinetic
 energy of a real snap would be damped).
 
-That is the ``local`` criterion: a cell goes when it holds its own share of the crack's cost. The ``griffith``
+That is the ``local`` criterion: a cell goes when it holds its own share of the crack's cost. The ``nonlocal``
+criterion asks the same of the loading W / W_c averaged over a material length l (:mod:`skinfem.nonlocal_average`):
+a front cell goes when the cell mean of that average reaches 1, so that the decisions do not follow the cells'
+size at the edge's stress concentration once the cells resolve l. The ``griffith``
 criterion asks the body instead (Griffith's energy balance, the one Shergold & Fleck's penetration model rests on):
 the whole front is eroded on trial at the needle's position and the body re-balanced; the trial is kept if the
 potential energy it released (strain and contact energy, before minus after) pays for the wall it creates,
@@ -50,6 +53,8 @@ it cannot reach (W_c = 119 x the paper's dermis mu). The released energy is what
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import dolfinx
 import dolfinx.fem.petsc
 import numpy as np
@@ -57,6 +62,7 @@ import ufl
 from mpi4py import MPI
 
 from .assembly import assemble_scalar, assemble_vector, compile_form
+from .nonlocal_average import GradientAverage
 
 #: A Griffith trial whose quadratic estimate of the release (the front's energy plus half the Newton decrement,
 #: when that is >= 0) is below this fraction of its cost is undone without solving. Measured on 89 unscreened trials
@@ -78,9 +84,9 @@ class CoreErosion:
 
     def __init__(self, msh: dolfinx.mesh.Mesh, cell_tags, top_facets: np.ndarray,
                  density: list[tuple[int, object, float]], u, weight, mu: float, degree: int,
-                 criterion: str = "local"):
-        if criterion not in ("local", "griffith"):
-            raise ValueError(f"criterion = {criterion!r}: 'local' or 'griffith'")
+                 criterion: str = "local", surround: Sequence[tuple[int, object, float]] = (), length: float = 0.0):
+        if criterion not in ("local", "nonlocal", "griffith"):
+            raise ValueError(f"criterion = {criterion!r}: 'local', 'nonlocal' or 'griffith'")
         self.msh = msh
         self.criterion = criterion
         tdim = msh.topology.dim
@@ -103,6 +109,16 @@ class CoreErosion:
         self._volume = compile_form(q * weight * dx)
         self._vec = dolfinx.fem.petsc.create_vector(self._energy)
         self.volume = self._assemble(self._volume)
+        # the nonlocal criterion's average of W / W_c over the living skin, the core and the cells round it
+        # (``surround``: the same triples for the cells outside the core)
+        self.average = None
+        if criterion == "nonlocal":
+            # W_c as Constants: scenes that differ in the toughness share the compiled kernels
+            terms = [(tag, W, dolfinx.fem.Constant(msh, float(Wc))) for tag, W, Wc in [*density, *surround]]
+            self.average = GradientAverage(
+                msh, lambda v: sum(self.living(W / Wc) * v * weight * dx(tag) for tag, W, Wc in terms),
+                self.alive, weight, length)
+            self._mean = compile_form(self.average.field * q * weight * dx)
         self.pending: np.ndarray = np.zeros(0, dtype=np.int32)  # this rank's cells to erode at the next apply()
         self._pending_cell_energy = np.zeros(0)
         self._pending_energy = 0.0  # their strain energy (mJ)
@@ -233,25 +249,36 @@ class CoreErosion:
         self.eroded_energy = float(state["eroded_energy"])
 
     def update(self, u: dolfinx.fem.Function) -> None:
-        """An accepted state: re-anchor the springs; with the local criterion, mark its front cells past W_c for
-        erosion at the next step."""
+        """An accepted state: re-anchor the springs; with the local or nonlocal criterion, mark its front cells whose
+        loading has reached 1 for erosion at the next step."""
         self.u_ref.x.array[:] = u.x.array
-        if self.criterion != "local":
+        if self.criterion == "griffith":
             return
         density = self._assemble(self._energy) / np.maximum(self.volume, 1e-300)
-        hit = self.core[self._front() & (density[self.core] >= self.critical[self.core])]
+        hit = self.core[self._front() & (self._loading(density)[self.core] >= 1.0)]
         if self.msh.comm.allreduce(int(hit.size), op=MPI.SUM):  # what goes may cut a fragment loose
             hit = np.union1d(hit, self._fragments(hit)).astype(np.int32)
         self.pending = hit
         self._pending_cell_energy = density[hit] * self.volume[hit]
         self._pending_energy = float(self._pending_cell_energy.sum())
 
+    def _loading(self, density: np.ndarray) -> np.ndarray:
+        """Each local cell's loading at the present displacement (-; a core cell on the front goes at 1): its mean
+        strain energy density ``density`` (MPa) over its W_c, or with the nonlocal criterion the cell mean of the
+        averaged W / W_c."""
+        if self.average is None:
+            return density / self.critical
+        self.average.update()
+        return self._assemble(self._mean) / np.maximum(self.volume, 1e-300)
+
     def front_ratio(self) -> float:
-        """The largest strain energy density of the front's cells over their W_c, at the present displacement (-; 0
-        with no front): below 1 the needle carries the core instead of consuming it."""
+        """The largest loading of the front's cells (their strain energy density over W_c, or with the nonlocal
+        criterion its average), at the present displacement (-; 0 with no front): below 1 the needle carries the
+        core instead of consuming it."""
         density = self._assemble(self._energy) / np.maximum(self.volume, 1e-300)
         front = self.core[self._front()]
-        mine = float((density[front] / self.critical[front]).max()) if front.size else 0.0
+        loading = self._loading(density)
+        mine = float(loading[front].max()) if front.size else 0.0
         return self.msh.comm.allreduce(mine, op=MPI.MAX)
 
     def _synced(self, flags: np.ndarray, add: bool = False) -> np.ndarray:
@@ -372,7 +399,7 @@ class FrontSettling:
         (griffith; with the balancing ``solver``, a trial whose quadratic estimate of the release falls short of
         SCREEN x its cost is undone at once); whether any went."""
         erosion = self.erosion
-        if erosion.criterion == "local":
+        if erosion.criterion != "griffith":
             erosion.update(u)
             return erosion.apply() > 0
         if self._potential is None:
@@ -393,7 +420,7 @@ class FrontSettling:
         """After a trial, with u balanced again: whether the release pays for the crack area (Griffith); a trial
         that does not is undone (the caller restores u). The local criterion keeps what went."""
         erosion = self.erosion
-        if erosion.criterion == "local":
+        if erosion.criterion != "griffith":
             return True
         assert self._potential is not None, "kept only after a trial"
         released = self._before - assemble_scalar(self._potential)

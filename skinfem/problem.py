@@ -112,14 +112,17 @@ class Problem:
         if not (self.scene.cohesive.enabled and self.scene.consumes_core):
             return None
         F = self.kin.F(self.u)
-        density = []
+        density, surround = [], []  # (cell tag, W (MPa), W_c (MPa)) in the core, and round it
         for i, layer in enumerate(self.layers):
             W = self.laws[i].energy(F) + ogden.volumetric_energy(F, self.bulk_modulus)
-            density.append((layer_tag(i, True), W, physics.erosion_energy_density(self.scene, layer.name)))
+            Wc = physics.erosion_energy_density(self.scene, layer.name)
+            density.append((layer_tag(i, True), W, Wc))
+            surround.append((layer_tag(i), W, Wc))
         top = self.model.facet_tags.find(FACETS["top"])
+        cohesive = self.scene.cohesive
         return CoreErosion(self.model.mesh, self.model.cell_tags, top, density, self.u, self.w,
                            max(layer.shear_modulus for layer in self.layers), self.q_dev,
-                           criterion=self.scene.cohesive.core_criterion)
+                           criterion=cohesive.core_criterion, surround=surround, length=cohesive.core_length)
 
     def _layer_of_cell(self) -> np.ndarray:
         """The layer index of every local cell (ghosts included)."""

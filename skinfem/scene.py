@@ -320,11 +320,20 @@ class Cohesive(_Strict):
     """How the path fails: 'crack-planes' (cohesive cracks on the symmetry planes), 'consumed-core' (the cells
     within radius_mm of the path eroded: the cylinder's core, axisymmetric or 3D, the plane-strain strip
     |x| < radius_mm), 'auto' (the core in axisymmetry, crack planes otherwise)."""
-    core_criterion: Literal["local", "griffith"] = "local"
-    """Consumed core: 'local' (energy density) or 'griffith' (energy release)."""
+    core_criterion: Literal["local", "nonlocal", "griffith"] = "local"
+    """Consumed core: 'local' (each cell's energy density), 'nonlocal' (the energy density averaged over
+    core_length_mm) or 'griffith' (energy release)."""
+    core_length_mm: float | None = Field(default=None, gt=0.0, le=50.0)
+    """The nonlocal criterion's averaging length l (mm): a property of the process zone, resolved by the path's
+    cells; None: half of radius_mm."""
     notch_depth_mm: float = Field(default=0.0, ge=0.0, le=800.0)
     """A traction-free cut on the crack plane from the surface down to this depth (mm) at the start, as the notch
     of a fracture test (0: none). Symmetry-plane cracks only."""
+
+    @property
+    def core_length(self) -> float:
+        """The nonlocal criterion's averaging length (mm)."""
+        return self.core_length_mm if self.core_length_mm is not None else 0.5 * self.radius_mm
 
 
 class Needle(_Strict):
@@ -743,6 +752,13 @@ class Scene(_Strict):
                 if given:
                     raise ValueError(f"cohesive.layers.{name}.{given[0]} does not act in skin.model = "
                                      f"{skin.model!r} ({why})")
+            if self.cohesive.core_length_mm is not None and self.cohesive.core_criterion != "nonlocal":
+                raise ValueError(f"cohesive.core_length_mm = {self.cohesive.core_length_mm} acts with "
+                                 f"cohesive.core_criterion = 'nonlocal' only, not {self.cohesive.core_criterion!r}")
+            if self.cohesive.core_criterion == "nonlocal" and not core:
+                raise ValueError(f"cohesive.core_criterion = 'nonlocal' acts on a consumed core only (the "
+                                 f"axisymmetric model, or cohesive.mechanism = 'consumed-core'), not on the "
+                                 f"crack planes of skin.model = {skin.model!r}")
             if self.cohesive.core_criterion == "griffith":
                 if not core:
                     raise ValueError(f"cohesive.core_criterion = 'griffith' acts on a consumed core only (the "

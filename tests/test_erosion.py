@@ -7,7 +7,9 @@ surface under the tip and the hole grows down the axis from there, within the co
 core under the tip is consumed; the eroded energy only grows, and no energy is created (work >= stored + eroded).
 Griffith's criterion (the front eroded on trial, kept when the potential it releases pays for the crack area): it
 erodes no later than the local one (removing cells at fixed needle releases at least their own energy), and as it
-counts the whole released energy as dissipated, the energy balance of its quasi-static run closes."""
+counts the whole released energy as dissipated, the energy balance of its quasi-static run closes. The nonlocal
+criterion (the loading averaged over a material length): the plane-strain strip's first erosion does not move with
+the mesh, where the local criterion's does."""
 
 from __future__ import annotations
 
@@ -97,17 +99,23 @@ def test_griffith_erodes_no_later_and_its_energy_balance_closes():
         assert abs(r["external_work_mJ"] - stored) <= 0.01 * rows[-1]["external_work_mJ"]
 
 
-def test_plane_strain_strip_is_consumed_from_the_surface_down_within_it():
+@pytest.mark.parametrize("criterion", ["local", "nonlocal"])
+def test_plane_strain_strip_is_consumed_from_the_surface_down_within_it(criterion):
     """``cohesive.mechanism = 'consumed-core'`` in plane strain: no crack line, the strip |x| < Rc erodes at
     W_c = Gc / Rc (one wall per slab of the half model, half the axisymmetric core's 2 Gc / Rc), from the surface
-    down the symmetry line and never outside the strip; no energy is created. A toughness low enough (0.5 J/m^2)
-    for the paper's epidermis to reach it under the blade within 70 um."""
+    down the symmetry line and never outside the strip; no energy is created; no accepted state holds a front
+    loading past 1 unless the next step erodes. A toughness low enough (0.5 J/m^2) for the paper's epidermis to
+    reach it under the blade within 70 um. The same with the nonlocal criterion (the loading averaged over
+    l = Rc / 2)."""
     scene, result = run_once(SCENE, COARSE + ["cohesive.enabled=true", 'skin.model="plane-strain"',
                                               'cohesive.mechanism="consumed-core"', "motion.final_depth_mm=0.07",
-                                              "cohesive.shear_toughness_J_per_m2=0.5"])
+                                              "cohesive.shear_toughness_J_per_m2=0.5",
+                                              f'cohesive.core_criterion="{criterion}"'])
     assert math.isclose(physics.erosion_energy_density(scene, "epidermis"), 0.5e-3 / 0.025)
     assert scene.consumes_core and math.isnan(result.rows[-1]["crack_lead_mm"])  # no crack line to lead
     rows = result.rows
+    for a, b in zip(rows, rows[1:]):
+        assert a["core_front_loading"] < 1.0 or b["eroded_energy_mJ"] > a["eroded_energy_mJ"]
     first = next(i for i, r in enumerate(rows) if r["crack_failed_depth_mm"] > 0.0)
     h = scene.mesh.h_path
     for r in rows[first:]:
@@ -117,6 +125,33 @@ def test_plane_strain_strip_is_consumed_from_the_surface_down_within_it():
         assert r["external_work_mJ"] >= stored - 1e-3 * abs(r["external_work_mJ"])
         assert r["crack_area_mm2"] >= 2.0 * r["crack_through_mm"]  # the blade's hole has two walls (mm^2 per mm)
     assert rows[-1]["crack_through_mm"] > 2.0 * h
+
+
+def _strip_onset(criterion: str, h: float, depth: float) -> tuple[float, float, float]:
+    """The plane-strain strip's first erosion (travel (mm), force (N)) and the travel of one step (mm), in a run to
+    ``depth`` (mm)."""
+    _, result = run_once(SCENE, COARSE + ["cohesive.enabled=true", 'skin.model="plane-strain"',
+                                          'cohesive.mechanism="consumed-core"', f"motion.final_depth_mm={depth}",
+                                          "cohesive.shear_toughness_J_per_m2=0.5",
+                                          f'cohesive.core_criterion="{criterion}"', f"mesh.size_path_mm={h}"])
+    rows = result.rows
+    i = next(i for i, r in enumerate(rows) if r["crack_failed_depth_mm"] > 0.0)
+    return rows[i]["needle_travel_mm"], rows[i]["reaction_force_N"], rows[i]["needle_travel_mm"] - rows[i - 1][
+        "needle_travel_mm"]
+
+
+def test_the_nonlocal_strip_starts_to_erode_where_the_mesh_does_not_say():
+    """Under a rounded edge the strain energy density peaks at the contact, and a finer mesh holds a higher peak
+    in the front cell: the local criterion's first erosion comes more than 10 % earlier on 7 than on 10 um cells.
+    The nonlocal criterion averages the loading over l = Rc / 2 = 12.5 um, a length of the material: its first
+    erosion is within one step of travel and 5 % of force on the two meshes."""
+    runs = [(0.01, 0.07), (0.007, 0.05)]  # (h, depth): the coarse run is the test's above
+    local = [_strip_onset("local", h, depth) for h, depth in runs]
+    averaged = [_strip_onset("nonlocal", h, depth) for h, depth in runs]
+    assert local[1][0] < 0.9 * local[0][0]
+    (x1, f1, step), (x2, f2, _) = averaged
+    assert abs(x2 - x1) <= step + 1e-9
+    assert abs(f2 - f1) <= 0.05 * max(f1, f2)
 
 
 def test_the_nodes_only_eroded_cells_hold_are_not_the_surface():

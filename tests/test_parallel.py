@@ -2,7 +2,8 @@
 cohesive crack too (damage starts at about 28 um of travel in the plane-strain case), with the axisymmetric core
 eroding (the hole runs through the ranks' ghost cells; by the local criterion and by Griffith's, whose trial erosions
 are kept or undone alike on both partitions), with the plane-strain strip consumed under friction (the contact by
-augmented Lagrangian: its multiplier on the ranks' ghost nodes), and for an impact into viscoelastic skin (the
+augmented Lagrangian: its multiplier on the ranks' ghost nodes) and by the nonlocal criterion (its averaged loading
+solved across the ranks), and for an impact into viscoelastic skin (the
 needle's own dynamics and the quadrature-point internal variables), and with Coulomb friction on the needle."""
 
 from __future__ import annotations
@@ -38,6 +39,10 @@ CASES = {
                        'solver.snap="dynamic-relaxation"', "mesh.size_path_mm=0.01", "solver.dt_max_s=0.02",
                        "solver.dt_initial_s=0.01", "motion.final_depth_mm=0.05", "contact.friction_coefficient=0.3",
                        'contact.enforcement="augmented-lagrangian"'],
+    "strip-nonlocal": ['skin.model="plane-strain"', "cohesive.enabled=true", 'cohesive.mechanism="consumed-core"',
+                       'cohesive.core_criterion="nonlocal"', "cohesive.shear_toughness_J_per_m2=0.5",
+                       'solver.analysis="hybrid"', 'solver.snap="dynamic-relaxation"', "mesh.size_path_mm=0.01",
+                       "solver.dt_max_s=0.02", "solver.dt_initial_s=0.01", "motion.final_depth_mm=0.05"],
     "impact-viscoelastic": ['motion.drive="impact"', "motion.impact_velocity_mm_per_s=1000", "motion.final_time_s=4e-5",
                             "motion.final_depth_mm=0.03", "solver.dt_max_s=2e-6", "mesh.refine=0.5",
                             "skin.layers.1.prony=[{g = 0.3, tau_s = 1e-5}]"],
@@ -73,6 +78,10 @@ def test_serial_equals_two_ranks(kind, tmp_path):
         assert serial[-1]["eroded_energy_mJ"] > 0 and serial[-1]["crack_through_mm"] > 0.02
     if kind == "strip-friction":  # the plane-strain strip consumed, the needle sliding on the hole's walls
         assert serial[-1]["eroded_energy_mJ"] > 0 and serial[-1]["friction_dissipation_mJ"] > 0
+    if kind == "strip-nonlocal":  # the averaged loading solved across the ranks, the strip eroded alike
+        assert serial[-1]["eroded_energy_mJ"] > 0
+        for a, b in zip(serial, parallel):
+            assert float(b["core_front_loading"]) == pytest.approx(a["core_front_loading"], rel=1e-6)
     if kind == "erosion-griffith":  # trial erosions kept and undone alike on both partitions
         assert serial[-1]["eroded_energy_mJ"] > 0 and serial[-1]["crack_through_mm"] > 0.0
 

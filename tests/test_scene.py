@@ -80,7 +80,7 @@ BAD = [
      "core_criterion = 'griffith'", "'hybrid'"),
     ({"cohesive": {"enabled": True, "core_criterion": "griffith"}, "solver": {"snap": "inertia"}}, "scene",
      "core_criterion = 'griffith'", "'dynamic-relaxation'"),
-    ({"cohesive": {"core_criterion": "energy"}}, "cohesive.core_criterion", "energy", "'local' or 'griffith'"),
+    ({"cohesive": {"core_criterion": "energy"}}, "cohesive.core_criterion", "energy", "'local', 'nonlocal' or 'griffith'"),
     ({"cohesive": {"planes": 3}}, "cohesive.planes", "3", "less than or equal to 2"),
     ({"skin": {"model": "half"}, "cohesive": {"enabled": True, "stiffness_N_per_mm3": 2.9}}, "scene", "0.2529",
      "raise K"),
