@@ -170,6 +170,8 @@ class Fields:
         if self.eroded is not None:  # 1 on the consumed core's eroded cells
             self.eroded.x.array[:] = 1.0 - self.erosion.alive.x.array
         extra = ((self.damage,) if self.cracks else ()) + ((self.eroded,) if self.eroded is not None else ())
+        if self.erosion is not None and self.erosion.average is not None:  # the nonlocal criterion's W / W_c (-)
+            extra += (self.erosion.average.field,)
         n = self.count + 1
         with dolfinx.io.XDMFFile(self.comm, str(self._step_path(n)), "w") as xdmf:
             xdmf.write_mesh(self.msh)

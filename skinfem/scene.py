@@ -759,6 +759,9 @@ class Scene(_Strict):
                 raise ValueError(f"cohesive.core_criterion = 'nonlocal' acts on a consumed core only (the "
                                  f"axisymmetric model, or cohesive.mechanism = 'consumed-core'), not on the "
                                  f"crack planes of skin.model = {skin.model!r}")
+            if self.cohesive.core_criterion == "nonlocal" and skin.dim == 3:
+                raise ValueError(f"cohesive.core_criterion = 'nonlocal' acts in the axisymmetric and plane-strain "
+                                 f"models, not in skin.model = {skin.model!r} (not yet verified in 3D): use 'local'")
             if self.cohesive.core_criterion == "griffith":
                 if not core:
                     raise ValueError(f"cohesive.core_criterion = 'griffith' acts on a consumed core only (the "

@@ -82,6 +82,7 @@ def test_serial_equals_two_ranks(kind, tmp_path):
         assert serial[-1]["eroded_energy_mJ"] > 0
         for a, b in zip(serial, parallel):
             assert float(b["core_front_loading"]) == pytest.approx(a["core_front_loading"], rel=1e-6)
+        assert 'Name="averaged_core_loading"' in (tmp_path / "mpi" / "fields.xdmf").read_text()  # for ParaView
     if kind == "erosion-griffith":  # trial erosions kept and undone alike on both partitions
         assert serial[-1]["eroded_energy_mJ"] > 0 and serial[-1]["crack_through_mm"] > 0.0
 
