@@ -1,11 +1,13 @@
 """Deep-insertion cost benchmark (not a test): the deep demos to 680 um of travel (past the needle's 600 um length,
 so the patch backing meets the skin) on two meshes at the path, the coarser one's events against the finer's.
 
-    env/run python3 benchmarks/deep.py [plane-strain|axisymmetric] [--h MM MM ...]
+    env/run python3 benchmarks/deep.py [plane-strain|axisymmetric] [--h MM MM ...] [--set KEY=VALUE ...] [--name NAME]
 
 ``plane-strain`` (the default): demos/deep_insertion_plane_strain.toml (a blade of the paper's needle profile into the
 forearm skin, consumed strip, friction 0.3) at h = 12 and 8 um. ``axisymmetric``: demos/deep_insertion.toml (the
-consumed core) at h = 16 and 8 um; the 8 um run takes the better part of an hour.
+consumed core) at h = 16 and 8 um; the 8 um run takes the better part of an hour. ``--set`` overrides the scene
+(as ``skinfem run --set``; e.g. ``cohesive.core_criterion="nonlocal"``), ``--name`` names the output
+(deep_<model>_<name>.md).
 
 Prints and writes benchmarks/output/deep_<model>.md: per mesh the DOFs, wall time, steps, Newton iterations (kept +
 in attempts cut back), cut-backs, the insertion force and its travel, the force's means over 200-350 and 400-600 um
@@ -53,9 +55,9 @@ def _mean(rows: list[dict], key: str, a: float, b: float) -> float:
     return float(np.interp(s, t, [r[key] for r in rows]).mean())
 
 
-def one(path: Path, h: float) -> dict:
-    """One run of the scene at ``path`` with ``h`` (mm) at the path: its cost and events."""
-    scene = load_scene(path, [*COMMON, f"mesh.size_path_mm={h}"])
+def one(path: Path, h: float, overrides: list[str]) -> dict:
+    """One run of the scene at ``path`` with ``h`` (mm) at the path and ``overrides``: its cost and events."""
+    scene = load_scene(path, [*COMMON, *overrides, f"mesh.size_path_mm={h}"])
     r, status = run_or_stop(scene, log=lambda m: None)
     ev, rows, nan = r.events_by_name, r.rows, float("nan")
     ins, back = ev.get("insertion_force"), ev.get("backing_contact")
@@ -76,24 +78,40 @@ def one(path: Path, h: float) -> dict:
     return row
 
 
+def _options(args: list[str]) -> dict[str, list[str]]:
+    """The command line's options, each with the values that follow it up to the next option."""
+    out: dict[str, list[str]] = {}
+    key = ""
+    for a in args:
+        if a.startswith("--"):
+            key = a
+            out.setdefault(key, [])
+        elif key:
+            out[key].append(a)
+    return out
+
+
 def main() -> None:
     args = sys.argv[1:]
     model = args[0] if args and not args[0].startswith("--") else "plane-strain"
     path, meshes = SCENES[model]
-    if "--h" in args:
-        meshes = tuple(float(a) for a in args[args.index("--h") + 1:])
-    rows = [one(path, h) for h in sorted(meshes, reverse=True)]
+    options = _options(args)
+    if "--h" in options:
+        meshes = tuple(float(a) for a in options["--h"])
+    overrides = options.get("--set", [])
+    name = "_".join([model, *options.get("--name", [])])
+    rows = [one(path, h, overrides) for h in sorted(meshes, reverse=True)]
     ref = rows[-1]
-    text = [f"Deep insertion, {model} ({path.name}), {date.today()}, {platform.node()} ({platform.machine()}, "
-            "1 rank), to 680 um of travel; forces in mN" + (" per mm of blade" if model == "plane-strain" else ""),
-            "", markdown_table(rows)]
+    text = [f"Deep insertion, {model} ({path.name}{', ' + ', '.join(overrides) if overrides else ''}), "
+            f"{date.today()}, {platform.node()} ({platform.machine()}, 1 rank), to 680 um of travel; forces in mN"
+            + (" per mm of blade" if model == "plane-strain" else ""), "", markdown_table(rows)]
     if len(rows) > 1:
         errors = [dict(h_um=r["h_um"], **{k: f"{100 * (r[k] / ref[k] - 1):+.1f} %" for k in COMPARED})
                   for r in rows[:-1]]
         text += ["", f"Against h = {ref['h_um']:g} um:", "", markdown_table(errors)]
     out = Path(__file__).resolve().parent / "output"
     out.mkdir(exist_ok=True)
-    (out / f"deep_{model}.md").write_text("\n".join(text) + "\n")
+    (out / f"deep_{name}.md").write_text("\n".join(text) + "\n")
     print("\n".join(text))
 
 
