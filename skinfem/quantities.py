@@ -279,8 +279,9 @@ class CrackExtent(Quantity):
     farthest damaged point from the axis (mm); the crack area (mm^2, the traction-free surface of the whole body,
     a consumed core's hole walls and floor); the crack's lead (mm): how far below the needle's apex the front of
     its cohesive zone on the path is (< 0: the apex presses on uncut skin; nan without a symmetry-plane crack); the
-    consumed core's front loading (-): the largest strain energy density of its front cells over their W_c (below 1
-    the needle carries the core: nothing goes at the next step; nan without a core)."""
+    consumed core's front loading (-): the largest strain energy density of its front cells over their W_c, averaged
+    with the nonlocal criterion (below 1 the needle carries the core: nothing goes at the next step; nan without a
+    core)."""
 
     def __init__(self, problem: Problem, w):
         self.p, self.w = problem, w
