@@ -135,7 +135,8 @@ def _strip_onset(criterion: str, h: float, depth: float) -> tuple[float, float, 
                                           "cohesive.shear_toughness_J_per_m2=0.5",
                                           f'cohesive.core_criterion="{criterion}"', f"mesh.size_path_mm={h}"])
     rows = result.rows
-    i = next(i for i, r in enumerate(rows) if r["crack_failed_depth_mm"] > 0.0)
+    i = next((i for i, r in enumerate(rows) if r["crack_failed_depth_mm"] > 0.0), None)
+    assert i is not None, f"{criterion}, h = {h} mm: nothing eroded to {depth} mm of travel"
     return rows[i]["needle_travel_mm"], rows[i]["reaction_force_N"], rows[i]["needle_travel_mm"] - rows[i - 1][
         "needle_travel_mm"]
 
@@ -145,9 +146,9 @@ def test_the_nonlocal_strip_starts_to_erode_where_the_mesh_does_not_say():
     in the front cell: the local criterion's first erosion comes more than 10 % earlier on 7 than on 10 um cells.
     The nonlocal criterion averages the loading over l = Rc / 2 = 12.5 um, a length of the material: its first
     erosion is within one step of travel and 5 % of force on the two meshes."""
-    runs = [(0.01, 0.07), (0.007, 0.05)]  # (h, depth): the coarse run is the test's above
-    local = [_strip_onset("local", h, depth) for h, depth in runs]
-    averaged = [_strip_onset("nonlocal", h, depth) for h, depth in runs]
+    # (h, depth): the coarse runs are the test's above, the fine ones stop a few steps past their first erosion
+    local = [_strip_onset("local", h, depth) for h, depth in [(0.01, 0.07), (0.007, 0.03)]]
+    averaged = [_strip_onset("nonlocal", h, depth) for h, depth in [(0.01, 0.07), (0.007, 0.046)]]
     assert local[1][0] < 0.9 * local[0][0]
     (x1, f1, step), (x2, f2, _) = averaged
     assert abs(x2 - x1) <= step + 1e-9
