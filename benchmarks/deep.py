@@ -20,8 +20,8 @@ the finest mesh's. Forces in mN (per mm of blade in plane strain), lengths in um
 
 from __future__ import annotations
 
+import argparse
 import platform
-import sys
 from datetime import date
 from pathlib import Path
 
@@ -78,28 +78,19 @@ def one(path: Path, h: float, overrides: list[str]) -> dict:
     return row
 
 
-def _options(args: list[str]) -> dict[str, list[str]]:
-    """The command line's options, each with the values that follow it up to the next option."""
-    out: dict[str, list[str]] = {}
-    key = ""
-    for a in args:
-        if a.startswith("--"):
-            key = a
-            out.setdefault(key, [])
-        elif key:
-            out[key].append(a)
-    return out
-
-
 def main() -> None:
-    args = sys.argv[1:]
-    model = args[0] if args and not args[0].startswith("--") else "plane-strain"
+    ap = argparse.ArgumentParser(description="the deep demos to 680 um on two meshes at the path")
+    ap.add_argument("model", nargs="?", default="plane-strain", choices=sorted(SCENES))
+    ap.add_argument("--h", nargs="+", type=float, metavar="MM", help="the path meshes (mm)")
+    ap.add_argument("--set", nargs="+", action="extend", default=[], metavar="KEY=VALUE", dest="overrides",
+                    help="scene overrides, as skinfem run --set")
+    ap.add_argument("--name", help="names the output: deep_<model>_<name>.md")
+    args = ap.parse_args()
+    model, overrides = args.model, args.overrides
     path, meshes = SCENES[model]
-    options = _options(args)
-    if "--h" in options:
-        meshes = tuple(float(a) for a in options["--h"])
-    overrides = options.get("--set", [])
-    name = "_".join([model, *options.get("--name", [])])
+    if args.h:
+        meshes = tuple(args.h)
+    name = f"{model}_{args.name}" if args.name else model
     rows = [one(path, h, overrides) for h in sorted(meshes, reverse=True)]
     ref = rows[-1]
     text = [f"Deep insertion, {model} ({path.name}{', ' + ', '.join(overrides) if overrides else ''}), "
