@@ -752,25 +752,22 @@ class Scene(_Strict):
                 if given:
                     raise ValueError(f"cohesive.layers.{name}.{given[0]} does not act in skin.model = "
                                      f"{skin.model!r} ({why})")
-            if self.cohesive.core_length_mm is not None and self.cohesive.core_criterion != "nonlocal":
+            criterion = self.cohesive.core_criterion
+            if self.cohesive.core_length_mm is not None and criterion != "nonlocal":
                 raise ValueError(f"cohesive.core_length_mm = {self.cohesive.core_length_mm} acts with "
-                                 f"cohesive.core_criterion = 'nonlocal' only, not {self.cohesive.core_criterion!r}")
-            if self.cohesive.core_criterion == "nonlocal" and not core:
-                raise ValueError(f"cohesive.core_criterion = 'nonlocal' acts on a consumed core only (the "
+                                 f"cohesive.core_criterion = 'nonlocal' only, not {criterion!r}")
+            untested_in_3d = {"nonlocal": "not yet verified in 3D",
+                              "griffith": "its trial erosions, relaxation solves of the whole body, are not verified "
+                                          "in 3D"}
+            if criterion in untested_in_3d and not core:
+                raise ValueError(f"cohesive.core_criterion = {criterion!r} acts on a consumed core only (the "
                                  f"axisymmetric model, or cohesive.mechanism = 'consumed-core'), not on the "
                                  f"crack planes of skin.model = {skin.model!r}")
-            if self.cohesive.core_criterion == "nonlocal" and skin.dim == 3:
-                raise ValueError(f"cohesive.core_criterion = 'nonlocal' acts in the axisymmetric and plane-strain "
-                                 f"models, not in skin.model = {skin.model!r} (not yet verified in 3D): use 'local'")
-            if self.cohesive.core_criterion == "griffith":
-                if not core:
-                    raise ValueError(f"cohesive.core_criterion = 'griffith' acts on a consumed core only (the "
-                                     f"axisymmetric model, or cohesive.mechanism = 'consumed-core'), not on the "
-                                     f"crack planes of skin.model = {skin.model!r}")
-                if skin.dim == 3:
-                    raise ValueError(f"cohesive.core_criterion = 'griffith' acts in the axisymmetric and plane-strain "
-                                     f"models, not in skin.model = {skin.model!r} (its trial erosions, relaxation "
-                                     f"solves of the whole body, are not verified in 3D): use 'local'")
+            if criterion in untested_in_3d and skin.dim == 3:
+                raise ValueError(f"cohesive.core_criterion = {criterion!r} acts in the axisymmetric and plane-strain "
+                                 f"models, not in skin.model = {skin.model!r} ({untested_in_3d[criterion]}): use "
+                                 f"'local'")
+            if criterion == "griffith":
                 if self.solver.analysis not in ("auto", "hybrid"):
                     raise ValueError(f"cohesive.core_criterion = 'griffith' needs solver.analysis = 'hybrid' or "
                                      f"'auto' (its trial erosions are static energy balances), not "
