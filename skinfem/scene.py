@@ -756,10 +756,9 @@ class Scene(_Strict):
             if self.cohesive.core_length_mm is not None and criterion != "nonlocal":
                 raise ValueError(f"cohesive.core_length_mm = {self.cohesive.core_length_mm} acts with "
                                  f"cohesive.core_criterion = 'nonlocal' only, not {criterion!r}")
-            untested_in_3d = {"nonlocal": "not yet verified in 3D",
-                              "griffith": "its trial erosions, relaxation solves of the whole body, are not verified "
+            untested_in_3d = {"griffith": "its trial erosions, relaxation solves of the whole body, are not verified "
                                           "in 3D"}
-            if criterion in untested_in_3d and not core:
+            if criterion in ("nonlocal", "griffith") and not core:
                 raise ValueError(f"cohesive.core_criterion = {criterion!r} acts on a consumed core only (the "
                                  f"axisymmetric model, or cohesive.mechanism = 'consumed-core'), not on the "
                                  f"crack planes of skin.model = {skin.model!r}")

@@ -9,7 +9,8 @@ Griffith's criterion (the front eroded on trial, kept when the potential it rele
 erodes no later than the local one (removing cells at fixed needle releases at least their own energy), and as it
 counts the whole released energy as dissipated, the energy balance of its quasi-static run closes. The nonlocal
 criterion (the loading averaged over a material length): the plane-strain strip's first erosion does not move with
-the mesh, where the local criterion's does."""
+the mesh, where the local criterion's does; in the 3D quarter model the averaged loading is the axisymmetric one's
+and the first erosion comes at the same travel."""
 
 from __future__ import annotations
 
@@ -239,6 +240,37 @@ def test_the_3d_quarter_core_erodes_as_the_axisymmetric_one():
         stored = r["elastic_energy_mJ"] + r["contact_energy_mJ"] + r["eroded_energy_mJ"]
         assert r["external_work_mJ"] >= stored - 1e-3 * abs(r["external_work_mJ"])
     assert quarter.rows[-1]["crack_through_mm"] > h
+
+
+def test_the_3d_quarter_nonlocal_core_erodes_as_the_axisymmetric_one():
+    """The nonlocal criterion in the 3D quarter model (its average over the quarter's living skin, zero flux on the
+    symmetry planes as on every boundary) against the axisymmetric one on the same scene: the averaged front
+    loading at the travels both step paths reach before the first erosion within 5 % (the two models' forces differ
+    by 3 % at this mesh), the first erosion at the same travel, the hole from the surface down within the core; no
+    energy is created."""
+    common = COARSE + ["cohesive.enabled=true", "cohesive.shear_toughness_J_per_m2=2.0",
+                       'cohesive.core_criterion="nonlocal"', "motion.final_depth_mm=0.02"]
+    _, axi = run_once(SCENE, common)
+    scene, quarter = run_once(SCENE, common + ['skin.model="quarter"', 'cohesive.mechanism="consumed-core"',
+                                               "mesh.size_far_mm=0.1", "mesh.fine_radius_mm=0.04"])
+    first = [next(i for i, r in enumerate(run.rows) if r["eroded_energy_mJ"] > 0.0) for run in (axi, quarter)]
+    onset = [run.rows[i]["needle_travel_mm"] for run, i in zip((axi, quarter), first)]
+    assert onset[1] == pytest.approx(onset[0], rel=1e-9)  # the two step paths differ, and meet there
+    loading = {round(r["needle_travel_mm"], 9): r["core_front_loading"] for r in axi.rows[: first[0]]}
+    compared = [(loading[t], r["core_front_loading"]) for r in quarter.rows[: first[1]]
+                if (t := round(r["needle_travel_mm"], 9)) in loading and t >= 0.003]
+    assert len(compared) >= 3
+    for a, q in compared:
+        assert q == pytest.approx(a, rel=0.05)
+    assert max(a for a, _ in compared) > 0.5  # compared where the loading is on its way to 1
+    for run, i in zip((axi, quarter), first):  # nothing went before its loading reached 1
+        assert run.rows[i - 1]["core_front_loading"] < 1.0
+    h = scene.mesh.h_path
+    for r in quarter.rows[first[1]:]:
+        assert r["crack_failed_depth_mm"] - 2.0 * h <= r["crack_through_mm"] <= r["crack_failed_depth_mm"] + 1e-12
+        assert r["crack_damaged_radius_mm"] <= scene.cohesive.radius_mm + 1e-12
+        stored = r["elastic_energy_mJ"] + r["contact_energy_mJ"] + r["eroded_energy_mJ"]
+        assert r["external_work_mJ"] >= stored - 1e-3 * abs(r["external_work_mJ"])
 
 
 def test_a_fragment_cut_loose_erodes_with_the_front():

@@ -1,9 +1,10 @@
 """The implicit-gradient average of the consumed core's loading (skinfem.nonlocal_average).
 
-Physics checked against closed forms: a loading that steps from 1 to 0 across a line, in a strip many lengths l
-long with zero flux at its ends, averages to the 1D screened-Poisson solution 1 - exp(x / l) / 2 (x < 0),
-exp(-x / l) / 2 (x > 0), the error falling as the mesh is refined (P1: second order); a uniform loading is its own
-average on the living cells whatever has eroded (the hole neither dilutes nor carries it)."""
+Physics checked against closed forms: a loading that steps from 1 to 0 across a plane, in a strip (a bar in 3D)
+many lengths l long with zero flux on its boundary, averages to the 1D screened-Poisson solution
+1 - exp(x / l) / 2 (x < 0), exp(-x / l) / 2 (x > 0), the error falling as the mesh is refined (P1: second order);
+a uniform loading is its own average on the living cells whatever has eroded (the hole neither dilutes nor
+carries it)."""
 
 from __future__ import annotations
 
@@ -19,9 +20,14 @@ LENGTH = 0.02  # mm
 HALF = 0.3  # mm: the strip's half-length, 15 l
 
 
-def _strip(n: int):
+def _strip(n: int, dim: int = 2):
+    """A strip (dim 2, triangles) or a bar of square section (dim 3, tetrahedra) 2 HALF long, 40 um across."""
+    across = max(2, n // 15)
+    if dim == 3:
+        return dolfinx.mesh.create_box(MPI.COMM_WORLD, [np.array([-HALF, 0.0, 0.0]), np.array([HALF, 0.04, 0.04])],
+                                       [n, across, across], dolfinx.mesh.CellType.tetrahedron)
     return dolfinx.mesh.create_rectangle(MPI.COMM_WORLD, [np.array([-HALF, 0.0]), np.array([HALF, 0.04])],
-                                         [n, max(2, n // 15)], dolfinx.mesh.CellType.triangle)
+                                         [n, across], dolfinx.mesh.CellType.triangle)
 
 
 def _alive(msh, dead=lambda x: np.zeros(x.shape[1], dtype=bool)):
@@ -33,8 +39,8 @@ def _alive(msh, dead=lambda x: np.zeros(x.shape[1], dtype=bool)):
     return alive
 
 
-def _step_error(n: int) -> float:
-    msh = _strip(n)
+def _step_error(n: int, dim: int = 2) -> float:
+    msh = _strip(n, dim)
     x = ufl.SpatialCoordinate(msh)
     alive = _alive(msh)
     dx = ufl.Measure("dx", domain=msh, metadata={"quadrature_degree": 6})
@@ -47,17 +53,18 @@ def _step_error(n: int) -> float:
     return float(np.sqrt(msh.comm.allreduce(err, op=MPI.SUM) / msh.comm.allreduce(norm, op=MPI.SUM)))
 
 
-def test_a_step_averages_to_the_screened_poisson_solution_and_converges():
-    coarse, fine = _step_error(60), _step_error(120)  # h = 10 and 5 um against l = 20 um
+@pytest.mark.parametrize("dim", [2, 3])
+def test_a_step_averages_to_the_screened_poisson_solution_and_converges(dim):
+    coarse, fine = _step_error(60, dim), _step_error(120, dim)  # h = 10 and 5 um against l = 20 um
     assert fine < 5e-3
     assert coarse / fine > 3.0  # second order in h (4 in the limit), far from the ends' e^-15
 
 
-@pytest.mark.parametrize("weight", ["plane", "axisymmetric"])
+@pytest.mark.parametrize("weight", ["plane", "axisymmetric", "3d"])
 def test_a_uniform_loading_is_its_own_average_round_a_hole(weight):
-    msh = _strip(60)
+    msh = _strip(60, 3 if weight == "3d" else 2)
     x = ufl.SpatialCoordinate(msh)
-    w = 1.0 if weight == "plane" else 2.0 * np.pi * (x[0] + HALF)  # r from the strip's end
+    w = 2.0 * np.pi * (x[0] + HALF) if weight == "axisymmetric" else 1.0  # r from the strip's end
     alive = _alive(msh, lambda p: (np.abs(p[0]) < 0.03) & (p[1] > 0.02))  # a hole from the top, 60 um wide
     living = lambda f: ufl.conditional(ufl.gt(alive, 0.5), f, 0.0)  # noqa: E731
     dx = ufl.Measure("dx", domain=msh, metadata={"quadrature_degree": 2})
