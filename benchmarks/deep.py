@@ -2,12 +2,13 @@
 so the patch backing meets the skin) on two meshes at the path, the coarser one's events against the finer's.
 
     env/run python3 benchmarks/deep.py [plane-strain|axisymmetric] [--h MM MM ...] [--set KEY=VALUE ...] [--name NAME]
+                                       [--keep DIR]
 
 ``plane-strain`` (the default): demos/deep_insertion_plane_strain.toml (a blade of the paper's needle profile into the
 forearm skin, consumed strip, friction 0.3) at h = 12 and 8 um. ``axisymmetric``: demos/deep_insertion.toml (the
 consumed core) at h = 16 and 8 um; the 8 um run takes the better part of an hour. ``--set`` overrides the scene
 (as ``skinfem run --set``; e.g. ``cohesive.core_criterion="nonlocal"``), ``--name`` names the output
-(deep_<model>_<name>.md).
+(deep_<model>_<name>.md), ``--keep`` writes each run's history and events into a folder of its own.
 
 Prints and writes benchmarks/output/deep_<model>.md: per mesh the DOFs, wall time, steps, Newton iterations (kept +
 in attempts cut back), cut-backs, the insertion force and its travel, the force's means over 200-350 and 400-600 um
@@ -55,10 +56,11 @@ def _mean(rows: list[dict], key: str, a: float, b: float) -> float:
     return float(np.interp(s, t, [r[key] for r in rows]).mean())
 
 
-def one(path: Path, h: float, overrides: list[str]) -> dict:
-    """One run of the scene at ``path`` with ``h`` (mm) at the path and ``overrides``: its cost and events."""
+def one(path: Path, h: float, overrides: list[str], keep: Path | None = None) -> dict:
+    """One run of the scene at ``path`` with ``h`` (mm) at the path and ``overrides``: its cost and events;
+    ``keep``: a folder to write the run into (its history, events and summary), None to compute only."""
     scene = load_scene(path, [*COMMON, *overrides, f"mesh.size_path_mm={h}"])
-    r, status = run_or_stop(scene, log=lambda m: None)
+    r, status = run_or_stop(scene, keep, log=lambda m: None)
     ev, rows, nan = r.events_by_name, r.rows, float("nan")
     ins, back = ev.get("insertion_force"), ev.get("backing_contact")
     work = _at(rows, "external_work_mJ", 0.59)
@@ -85,13 +87,20 @@ def main() -> None:
     ap.add_argument("--set", nargs="+", action="extend", default=[], metavar="KEY=VALUE", dest="overrides",
                     help="scene overrides, as skinfem run --set")
     ap.add_argument("--name", help="names the output: deep_<model>_<name>.md")
+    ap.add_argument("--keep", type=Path, metavar="DIR",
+                    help="write each run into DIR/h<um>um (new or empty folders): its history and events")
     args = ap.parse_args()
     model, overrides = args.model, args.overrides
     path, meshes = SCENES[model]
     if args.h:
         meshes = tuple(args.h)
     name = f"{model}_{args.name}" if args.name else model
-    rows = [one(path, h, overrides) for h in sorted(meshes, reverse=True)]
+    for h in meshes if args.keep else ():
+        folder = args.keep / f"h{h * 1e3:g}um"
+        if folder.exists() and any(folder.iterdir()):
+            ap.error(f"--keep {args.keep}: {folder} already holds files (a run folder must be new or empty)")
+    rows = [one(path, h, overrides, args.keep / f"h{h * 1e3:g}um" if args.keep else None)
+            for h in sorted(meshes, reverse=True)]
     ref = rows[-1]
     text = [f"Deep insertion, {model} ({path.name}{', ' + ', '.join(overrides) if overrides else ''}), "
             f"{date.today()}, {platform.node()} ({platform.machine()}, 1 rank), to 680 um of travel; forces in mN"
