@@ -758,7 +758,8 @@ class Scene(_Strict):
                                  f"cohesive.core_criterion = 'nonlocal' only, not {criterion!r}")
             untested_in_3d = {"griffith": "its trial erosions, relaxation solves of the whole body, are not verified "
                                           "in 3D"}
-            if criterion in ("nonlocal", "griffith") and not core:
+            core_only = ("nonlocal", "griffith")  # criteria that decide on a consumed core's cells
+            if criterion in core_only and not core:
                 raise ValueError(f"cohesive.core_criterion = {criterion!r} acts on a consumed core only (the "
                                  f"axisymmetric model, or cohesive.mechanism = 'consumed-core'), not on the "
                                  f"crack planes of skin.model = {skin.model!r}")
