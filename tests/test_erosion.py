@@ -33,6 +33,26 @@ def _run(erosion: bool, depth: float, criterion: str = "local"):
                                      f'cohesive.core_criterion="{criterion}"'])
 
 
+def _strip(criterion: str, depth: float, h: float = 0.01):
+    """The plane-strain strip consumed at Gc = 0.5 J/m^2 by ``criterion``, ``h`` (mm) at the path, to ``depth``
+    (mm): one override list for every test, so a worker runs each variant once."""
+    return run_once(SCENE, COARSE + ["cohesive.enabled=true", 'skin.model="plane-strain"',
+                                     'cohesive.mechanism="consumed-core"', f"motion.final_depth_mm={depth}",
+                                     "cohesive.shear_toughness_J_per_m2=0.5", f'cohesive.core_criterion="{criterion}"',
+                                     f"mesh.size_path_mm={h}"])
+
+
+def _consumed_within_the_core(scene, rows: list[dict]) -> None:
+    """Each row of an eroding run: the hole open from the surface, down the path to within 2 elements of its
+    deepest eroded cell; nothing eroded outside the core; no energy created (work >= stored + eroded)."""
+    h = scene.mesh.h_path
+    for r in rows:
+        assert r["crack_failed_depth_mm"] - 2.0 * h <= r["crack_through_mm"] <= r["crack_failed_depth_mm"] + 1e-12
+        assert r["crack_damaged_radius_mm"] <= scene.cohesive.radius_mm + 1e-12
+        stored = r["elastic_energy_mJ"] + r["contact_energy_mJ"] + r["eroded_energy_mJ"]
+        assert r["external_work_mJ"] >= stored - 1e-3 * abs(r["external_work_mJ"])
+
+
 def test_intact_until_the_first_cell_erodes():
     _, intact = _run(False, 0.08)
     _, eroding = _run(True, 0.095)
@@ -108,10 +128,7 @@ def test_plane_strain_strip_is_consumed_from_the_surface_down_within_it(criterio
     loading past 1 unless the next step erodes. A toughness low enough (0.5 J/m^2) for the paper's epidermis to
     reach it under the blade within 70 um. The same with the nonlocal criterion (the loading averaged over
     l = Rc / 2)."""
-    scene, result = run_once(SCENE, COARSE + ["cohesive.enabled=true", 'skin.model="plane-strain"',
-                                              'cohesive.mechanism="consumed-core"', "motion.final_depth_mm=0.07",
-                                              "cohesive.shear_toughness_J_per_m2=0.5",
-                                              f'cohesive.core_criterion="{criterion}"'])
+    scene, result = _strip(criterion, 0.07)
     assert math.isclose(physics.erosion_energy_density(scene, "epidermis"), 0.5e-3 / 0.025)
     assert scene.consumes_core and math.isnan(result.rows[-1]["crack_lead_mm"])  # no crack line to lead
     rows = result.rows
@@ -119,11 +136,8 @@ def test_plane_strain_strip_is_consumed_from_the_surface_down_within_it(criterio
         assert a["core_front_loading"] < 1.0 or b["eroded_energy_mJ"] > a["eroded_energy_mJ"]
     first = next(i for i, r in enumerate(rows) if r["crack_failed_depth_mm"] > 0.0)
     h = scene.mesh.h_path
+    _consumed_within_the_core(scene, rows[first:])
     for r in rows[first:]:
-        assert r["crack_failed_depth_mm"] - 2.0 * h <= r["crack_through_mm"] <= r["crack_failed_depth_mm"] + 1e-12
-        assert r["crack_damaged_radius_mm"] <= scene.cohesive.radius_mm + 1e-12
-        stored = r["elastic_energy_mJ"] + r["contact_energy_mJ"] + r["eroded_energy_mJ"]
-        assert r["external_work_mJ"] >= stored - 1e-3 * abs(r["external_work_mJ"])
         assert r["crack_area_mm2"] >= 2.0 * r["crack_through_mm"]  # the blade's hole has two walls (mm^2 per mm)
     assert rows[-1]["crack_through_mm"] > 2.0 * h
 
@@ -131,10 +145,7 @@ def test_plane_strain_strip_is_consumed_from_the_surface_down_within_it(criterio
 def _strip_onset(criterion: str, h: float, depth: float) -> tuple[float, float, float]:
     """The plane-strain strip's first erosion (travel (mm), force (N)) and the travel of one step (mm), in a run to
     ``depth`` (mm)."""
-    _, result = run_once(SCENE, COARSE + ["cohesive.enabled=true", 'skin.model="plane-strain"',
-                                          'cohesive.mechanism="consumed-core"', f"motion.final_depth_mm={depth}",
-                                          "cohesive.shear_toughness_J_per_m2=0.5",
-                                          f'cohesive.core_criterion="{criterion}"', f"mesh.size_path_mm={h}"])
+    _, result = _strip(criterion, depth, h)
     rows = result.rows
     i = next((i for i, r in enumerate(rows) if r["crack_failed_depth_mm"] > 0.0), None)
     assert i is not None, f"{criterion}, h = {h} mm: nothing eroded to {depth} mm of travel"
@@ -233,13 +244,8 @@ def test_the_3d_quarter_core_erodes_as_the_axisymmetric_one():
     for ra, rq in zip(axi.rows[: first[0]], quarter.rows):
         if ra["needle_travel_mm"] >= 0.001:
             assert rq["reaction_force_N"] == pytest.approx(ra["reaction_force_N"], rel=0.03)
-    h = scene.mesh.h_path
-    for r in quarter.rows[first[1]:]:
-        assert r["crack_failed_depth_mm"] - 2.0 * h <= r["crack_through_mm"] <= r["crack_failed_depth_mm"] + 1e-12
-        assert r["crack_damaged_radius_mm"] <= scene.cohesive.radius_mm + 1e-12
-        stored = r["elastic_energy_mJ"] + r["contact_energy_mJ"] + r["eroded_energy_mJ"]
-        assert r["external_work_mJ"] >= stored - 1e-3 * abs(r["external_work_mJ"])
-    assert quarter.rows[-1]["crack_through_mm"] > h
+    _consumed_within_the_core(scene, quarter.rows[first[1]:])
+    assert quarter.rows[-1]["crack_through_mm"] > scene.mesh.h_path
 
 
 def test_the_3d_quarter_nonlocal_core_erodes_as_the_axisymmetric_one():
@@ -265,12 +271,7 @@ def test_the_3d_quarter_nonlocal_core_erodes_as_the_axisymmetric_one():
     assert max(a for a, _ in compared) > 0.5  # compared where the loading is on its way to 1
     for run, i in zip((axi, quarter), first):  # nothing went before its loading reached 1
         assert run.rows[i - 1]["core_front_loading"] < 1.0
-    h = scene.mesh.h_path
-    for r in quarter.rows[first[1]:]:
-        assert r["crack_failed_depth_mm"] - 2.0 * h <= r["crack_through_mm"] <= r["crack_failed_depth_mm"] + 1e-12
-        assert r["crack_damaged_radius_mm"] <= scene.cohesive.radius_mm + 1e-12
-        stored = r["elastic_energy_mJ"] + r["contact_energy_mJ"] + r["eroded_energy_mJ"]
-        assert r["external_work_mJ"] >= stored - 1e-3 * abs(r["external_work_mJ"])
+    _consumed_within_the_core(scene, quarter.rows[first[1]:])
 
 
 def test_a_fragment_cut_loose_erodes_with_the_front():
