@@ -62,19 +62,28 @@ class GradientAverage:
         self._ksp.setTolerances(rtol=1e-12, atol=1e-30, max_it=10000)
         self._alive, self._comm = alive, msh.comm
         self._alive_then: np.ndarray | None = None  # the living cells the operator was assembled for
+        self._b_then: np.ndarray | None = None  # the loading ``field`` was solved for (this rank's part)
 
     def update(self) -> dolfinx.fem.Function:
-        """Solve for ybar at the present displacement (the operator reassembled when cells have eroded)."""
+        """Solve for ybar at the present displacement (the operator reassembled when cells have eroded). The same
+        operator and loading as the last solve (a state asked for again, as the reported front loading asks for the
+        accepted state's) give the field already solved, without solving again."""
         alive = self._alive.x.array
         changed = self._alive_then is None or not np.array_equal(alive, self._alive_then)
-        if self._comm.allreduce(changed, op=MPI.LOR):  # cells erode on some ranks only: all reassemble
+        reassembled = self._comm.allreduce(changed, op=MPI.LOR)  # cells erode on some ranks only: all reassemble
+        if reassembled:
             assemble_matrix(self._A, self._a)
             self._ksp.setOperators(self._A)
             self._alive_then = alive.copy()
         assemble_vector(self._b, self._L)
+        same = not reassembled and self._b_then is not None and np.array_equal(self._b.array_r, self._b_then)
+        if self._comm.allreduce(same, op=MPI.LAND):  # the solve is collective: every rank skips it or none
+            return self.field
+        self._b_then = None  # until this solve has converged
         self._ksp.solve(self._b, self.field.x.petsc_vec)
         reason = self._ksp.getConvergedReason()
         if reason <= 0:
             raise ArithmeticError(f"the core loading's average did not converge (KSP reason {reason})")
         self.field.x.scatter_forward()
+        self._b_then = self._b.array_r.copy()
         return self.field
