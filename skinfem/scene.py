@@ -756,17 +756,15 @@ class Scene(_Strict):
             if self.cohesive.core_length_mm is not None and criterion != "nonlocal":
                 raise ValueError(f"cohesive.core_length_mm = {self.cohesive.core_length_mm} acts with "
                                  f"cohesive.core_criterion = 'nonlocal' only, not {criterion!r}")
-            untested_in_3d = {"griffith": "its trial erosions, relaxation solves of the whole body, are not verified "
-                                          "in 3D"}
             core_only = ("nonlocal", "griffith")  # criteria that decide on a consumed core's cells
             if criterion in core_only and not core:
                 raise ValueError(f"cohesive.core_criterion = {criterion!r} acts on a consumed core only (the "
                                  f"axisymmetric model, or cohesive.mechanism = 'consumed-core'), not on the "
                                  f"crack planes of skin.model = {skin.model!r}")
-            if criterion in untested_in_3d and skin.dim == 3:
-                raise ValueError(f"cohesive.core_criterion = {criterion!r} acts in the axisymmetric and plane-strain "
-                                 f"models, not in skin.model = {skin.model!r} ({untested_in_3d[criterion]}): use "
-                                 f"'local'")
+            if criterion == "griffith" and skin.dim == 3:
+                raise ValueError(f"cohesive.core_criterion = 'griffith' acts in the axisymmetric and plane-strain "
+                                 f"models, not in skin.model = {skin.model!r} (its trial erosions, relaxation solves "
+                                 f"of the whole body, are not verified in 3D): use 'local'")
             if criterion == "griffith":
                 if self.solver.analysis not in ("auto", "hybrid"):
                     raise ValueError(f"cohesive.core_criterion = 'griffith' needs solver.analysis = 'hybrid' or "
