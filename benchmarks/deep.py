@@ -95,12 +95,11 @@ def main() -> None:
     if args.h:
         meshes = tuple(args.h)
     name = f"{model}_{args.name}" if args.name else model
-    for h in meshes if args.keep else ():
-        folder = args.keep / f"h{h * 1e3:g}um"
+    folders = {h: args.keep / f"h{h * 1e3:g}um" for h in meshes} if args.keep else {}
+    for folder in folders.values():
         if folder.exists() and any(folder.iterdir()):
             ap.error(f"--keep {args.keep}: {folder} already holds files (a run folder must be new or empty)")
-    rows = [one(path, h, overrides, args.keep / f"h{h * 1e3:g}um" if args.keep else None)
-            for h in sorted(meshes, reverse=True)]
+    rows = [one(path, h, overrides, folders.get(h)) for h in sorted(meshes, reverse=True)]
     ref = rows[-1]
     text = [f"Deep insertion, {model} ({path.name}{', ' + ', '.join(overrides) if overrides else ''}), "
             f"{date.today()}, {platform.node()} ({platform.machine()}, 1 rank), to 680 um of travel; forces in mN"
