@@ -97,13 +97,20 @@ def _quiet_hdf5() -> None:
         pass  # the stack is then printed: noisy, not wrong
 
 
-_STEP_FILE = re.compile(r"step_(\d+)\.")
+#: One output's files in a run's ``fields/``: ``step_<n>.xdmf`` and its ``.h5`` (n from 1, six digits).
+STEP_PREFIX = "step_"
+_STEP_FILE = re.compile(rf"{STEP_PREFIX}(\d+)\.")
+
+
+def step_path(folder: Path, n: int) -> Path:
+    """The XDMF file of output number ``n`` in ``folder`` (its mesh and fields in the ``.h5`` beside it)."""
+    return folder / f"{STEP_PREFIX}{n:06d}.xdmf"
 
 
 def drop_outputs_after(folder: Path, start: int) -> None:
     """Delete the files of ``folder`` (a run's ``fields/``) of outputs after number ``start``: those a resumed run
     writes again, with whatever a killed write left beside them (``step_000008.h5.locktest``). Other files stay."""
-    for path in folder.glob("step_*"):
+    for path in folder.glob(f"{STEP_PREFIX}*"):
         m = _STEP_FILE.match(path.name)
         if m and int(m.group(1)) > start:
             path.unlink(missing_ok=True)
@@ -152,9 +159,6 @@ class Fields:
         self.erosion = problem.erosion
         self.eroded = dolfinx.fem.Function(DG0, name="eroded") if self.erosion is not None else None
 
-    def _step_path(self, n: int) -> Path:
-        return self.folder / f"step_{n:06d}.xdmf"
-
     def write(self, t: float, u, vm_cells: np.ndarray) -> None:
         """Write the fields at time t (s); ``u`` is the problem's displacement."""
         self.u1.interpolate(u)
@@ -173,7 +177,7 @@ class Fields:
         if self.erosion is not None and self.erosion.average is not None:  # the nonlocal criterion's W / W_c (-)
             extra += (self.erosion.average.field,)
         n = self.count + 1
-        with dolfinx.io.XDMFFile(self.comm, str(self._step_path(n)), "w") as xdmf:
+        with dolfinx.io.XDMFFile(self.comm, str(step_path(self.folder, n)), "w") as xdmf:
             xdmf.write_mesh(self.msh)
             for f in (self.u1, self.vm, self.layer, self.pressure) + extra:
                 xdmf.write_function(f, t)
@@ -189,12 +193,12 @@ class Fields:
         import xml.etree.ElementTree as ET
 
         ET.register_namespace("xi", XINCLUDE)
-        root = ET.parse(self._step_path(n)).getroot()
+        root = ET.parse(step_path(self.folder, n)).getroot()
         prefix = self.folder.name + "/"
         for item in root.iter("DataItem"):
             item.text = prefix + (item.text or "").strip()
         domain = root.find("Domain")
-        assert domain is not None, f"{self._step_path(n)} holds no Domain"
+        assert domain is not None, f"{step_path(self.folder, n)} holds no Domain"
         for grid in domain.findall("Grid"):
             if grid.get("GridType") == "Uniform" and self._mesh_grid is None:
                 self._mesh_grid = _grid_text(grid, 2)
