@@ -13,7 +13,9 @@ consumed core) at h = 16 and 8 um; the 8 um run takes the better part of an hour
 Prints and writes benchmarks/output/deep_<model>.md: per mesh the DOFs, wall time, steps, Newton iterations (kept +
 in attempts cut back), cut-backs, the insertion force and its travel, the force's means over 200-350 and 400-600 um
 of travel (the force is a sawtooth: in plane strain two meshes may follow two branches of the stroke, 40-55 % apart
-over 200-350 um, docs/findings/deep.md), the cut on the path at 500 um of travel, the
+over 200-350 um, docs/findings/deep.md), the frictional work per unit travel over 400-600 um (as a
+force; above the friction part of the needle force where the skin slides on the needle faster than the needle moves,
+as when the tented skin springs back at a burst of cutting) and the mean surface dimple (the tenting) there, the cut on the path at 500 um of travel, the
 force and its friction part there, the travel at which the backing meets the skin and the force then, the energy
 residual at 590 um (before the backing) as a share of the work; then each of the coarser meshes' events against
 the finest mesh's. Forces in mN (per mm of blade in plane strain), lengths in um.
@@ -37,8 +39,8 @@ SCENES = {"plane-strain": (DEMOS / "deep_insertion_plane_strain.toml", (0.012, 0
           "axisymmetric": (DEMOS / "deep_insertion.toml", (0.016, 0.008))}
 COMMON = ["output.render=false", "output.xdmf=false", "output.plots=false"]
 #: The quantities compared between meshes (mesh-objective to the deep-insertion issue's 5 % or not).
-COMPARED = ("insertion_force_mN", "insertion_travel_um", "mean_force_200_350_mN", "mean_force_400_600_mN", "cut_500_um",
-            "backing_travel_um", "backing_force_mN")
+COMPARED = ("insertion_force_mN", "insertion_travel_um", "mean_force_200_350_mN", "mean_force_400_600_mN",
+            "friction_work_400_600_mN", "mean_dimple_400_600_um", "cut_500_um", "backing_travel_um", "backing_force_mN")
 
 
 def _at(rows: list[dict], key: str, travel: float) -> float:
@@ -56,6 +58,11 @@ def _mean(rows: list[dict], key: str, a: float, b: float) -> float:
     return float(np.interp(s, t, [r[key] for r in rows]).mean())
 
 
+def _rate(rows: list[dict], key: str, a: float, b: float) -> float:
+    """The growth of the energy ``key`` (mJ) per mm of travel over [a, b] (mm): N, the mean force it takes up."""
+    return (_at(rows, key, b) - _at(rows, key, a)) / (b - a)
+
+
 def one(path: Path, h: float, overrides: list[str], keep: Path | None = None) -> dict:
     """One run of the scene at ``path`` with ``h`` (mm) at the path and ``overrides``: its cost and events;
     ``keep``: a folder to write the run into (its history, events and summary), None to compute only."""
@@ -70,6 +77,8 @@ def one(path: Path, h: float, overrides: list[str], keep: Path | None = None) ->
                insertion_travel_um=1e3 * ins.needle_travel_mm if ins else nan,
                mean_force_200_350_mN=1e3 * _mean(rows, "reaction_force_N", 0.2, 0.35),
                mean_force_400_600_mN=1e3 * _mean(rows, "reaction_force_N", 0.4, 0.6),
+               friction_work_400_600_mN=1e3 * _rate(rows, "friction_dissipation_mJ", 0.4, 0.6),
+               mean_dimple_400_600_um=1e3 * _mean(rows, "surface_dimple_mm", 0.4, 0.6),
                cut_500_um=1e3 * _at(rows, "crack_through_mm", 0.5),
                force_500_mN=1e3 * _at(rows, "reaction_force_N", 0.5),
                friction_500_mN=1e3 * _at(rows, "friction_force_N", 0.5),

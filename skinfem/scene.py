@@ -545,8 +545,10 @@ class Mesh(_Strict):
     surface down to the final depth), growing by ``growth`` mm per mm of distance up to ``size_far_mm``.
     ``size_tip_mm`` (optional, <= size_path_mm) refines the zone the tip crosses first: within
     ``tip_zone_radius_mm`` of the axis, from the top surface down to ``tip_zone_depth_mm``, growing back to the path
-    size at the same rate. ``refine`` divides every size (the one refinement knob). ``degree``: Lagrange degree of
-    the displacement.
+    size at the same rate. ``refine`` divides the three sizes (the one refinement knob); ``growth`` is a slope and is
+    not divided, so between ``fine_radius_mm`` and the far size the cells shrink by less than ``refine``: where the
+    needle's flank pushes the skin out past ``fine_radius_mm``, widen it too. ``degree``: Lagrange degree of the
+    displacement.
     ``quadrature_degree``: the rule of the strain energy, the material points and the Prony variables; by default
     2(k-1) (1 for k = 1), which integrates the small-strain stiffness of straight-sided cells exactly (for P2
     tetrahedra the 4-point rule of Abaqus' C3D10). ``volumetric_integration = "reduced"`` integrates the volumetric
@@ -571,7 +573,7 @@ class Mesh(_Strict):
     growth: float = Field(default=0.3, gt=0.0, le=5.0)
     """Growth of the element size with distance from the path (mm per mm)."""
     refine: float = Field(default=1.0, ge=0.125, le=16.0)
-    """Divides every size: the one refinement knob (-)."""
+    """Divides size_path_mm, size_far_mm and size_tip_mm: the one refinement knob (-)."""
     degree: int = Field(default=2, ge=1, le=3)
     """Lagrange degree of the displacement (1-3)."""
     volumetric_integration: Literal["reduced", "full"] = "reduced"
