@@ -8,8 +8,11 @@ distance g), x_n and z_tip,n the last accepted state. The friction traction on t
 
 Coulomb's law |t| <= mu p with the slip opposite to t, regularised over the slip eps (mm): a point that slips less
 than eps in a step sticks elastically (stiffness mu p / eps), one that slips much more carries mu p. It is a
-backward-Euler (incremental) law in the slip, so the friction is rate-independent whatever the step. It is not the
-gradient of an energy: it enters the residual as a virtual work, and its Jacobian is not symmetric.
+backward-Euler (incremental) law in the slip, so the friction is rate-independent. The elastic stick is not carried
+from one step to the next (each step's slip starts from the accepted state): a point that sticks while carrying a
+traction T creeps by about eps T / (mu p) in every step, so the stick weakens as the steps shorten or eps grows
+(docs/findings/deep.md). It is not the gradient of an energy: it enters the residual as a virtual work, and its
+Jacobian is not symmetric.
 
 Reported: the axial force of friction on the needle (N, + resisting insertion) and the work dissipated, summed
 over the accepted steps as the traction's work on the step's slip, t.s (mJ; exact for the backward-Euler law).
