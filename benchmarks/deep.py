@@ -13,12 +13,12 @@ consumed core) at h = 16 and 8 um; the 8 um run takes the better part of an hour
 Prints and writes benchmarks/output/deep_<model>.md: per mesh the DOFs, wall time, steps, Newton iterations (kept +
 in attempts cut back), cut-backs, the insertion force and its travel, the force's means over 200-350 and 400-600 um
 of travel (the force is a sawtooth: in plane strain two meshes may follow two branches of the stroke, 40-55 % apart
-over 200-350 um, docs/findings/deep.md), the frictional work per unit travel over 400-600 um (as a
-force; above the friction part of the needle force where the skin slides on the needle faster than the needle moves,
-as when the tented skin springs back at a burst of cutting) and the mean surface dimple (the tenting) there, the cut on the path at 500 um of travel, the
-force and its friction part there, the travel at which the backing meets the skin and the force then, the energy
-residual at 590 um (before the backing) as a share of the work; then each of the coarser meshes' events against
-the finest mesh's. Forces in mN (per mm of blade in plane strain), lengths in um.
+over 200-350 um, docs/findings/deep.md), the frictional work per unit travel over 400-600 um (as a force; above the
+friction part of the needle force where the skin slides on the needle faster than the needle moves, as when the
+tented skin springs back at a burst of cutting) and the mean surface dimple (the tenting) there, the cut on the
+path at 500 um of travel, the force and its friction part there, the travel at which the backing meets the skin
+and the force then, the energy residual at 590 um (before the backing) as a share of the work; then each of the
+coarser meshes' events against the finest mesh's. Forces in mN (per mm of blade in plane strain), lengths in um.
 """
 
 from __future__ import annotations
