@@ -546,9 +546,8 @@ class Mesh(_Strict):
     ``size_tip_mm`` (optional, <= size_path_mm) refines the zone the tip crosses first: within
     ``tip_zone_radius_mm`` of the axis, from the top surface down to ``tip_zone_depth_mm``, growing back to the path
     size at the same rate. ``refine`` divides the three sizes (the one refinement knob); ``growth`` is a slope and is
-    not divided, so between ``fine_radius_mm`` and the far size the cells shrink by less than ``refine``: where the
-    needle's flank pushes the skin out past ``fine_radius_mm``, widen it too. ``degree``: Lagrange degree of the
-    displacement.
+    not divided, so between ``fine_radius_mm`` and the far size the cells shrink by less than ``refine`` (divide
+    ``growth`` by the same factor to refine the whole size field). ``degree``: Lagrange degree of the displacement.
     ``quadrature_degree``: the rule of the strain energy, the material points and the Prony variables; by default
     2(k-1) (1 for k = 1), which integrates the small-strain stiffness of straight-sided cells exactly (for P2
     tetrahedra the 4-point rule of Abaqus' C3D10). ``volumetric_integration = "reduced"`` integrates the volumetric
