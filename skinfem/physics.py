@@ -4,7 +4,7 @@ mesh size. The scene says what is modelled; this module says with what stiffness
 - the contact penalty (N/mm^3): ``contact.penalty_N_per_mm3``, or ``penalty_factor`` x E of the top layer / h at
   the path (the usual E/h scaling: the penalty's compliance stays a fixed fraction of an element's);
 - the augmented Lagrangian's penetration tolerance (mm): 2 % of the tip radius unless given;
-- the friction's regularising slip (mm): 1 % of h at the path unless given;
+- the friction's elastic slip, where a stick starts to slide (mm): 1 % of h at the path unless given;
 - the cohesive law of the crack faces, per layer (:class:`skinfem.cohesive.BilinearBK`: MPa, N/mm, N/mm^3), its
   stiffness ``stiffness_factor`` x E / h unless given;
 - the consumed core's critical strain energy density per layer (MPa): 2 Gc / Rc (cylinder), Gc / Rc (strip).
@@ -31,7 +31,7 @@ def penetration_tolerance(scene) -> float:
 
 
 def friction_slip(scene) -> float:
-    """The slip over which friction is regularised (mm; see :class:`skinfem.scene.Contact`)."""
+    """The elastic slip at which a sticking point starts to slide (mm; see :class:`skinfem.scene.Contact`)."""
     c = scene.contact
     return c.friction_slip_mm if c.friction_slip_mm is not None else 0.01 * scene.mesh.h_path
 

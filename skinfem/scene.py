@@ -516,8 +516,9 @@ class Contact(_Strict):
     The penalty (N/mm^3) is penalty_factor x E_top / h, with E_top the Young's modulus of the top layer and h the
     mesh size at the needle path, unless penalty_N_per_mm3 is given explicitly. ``friction_coefficient``: Coulomb's
     mu between needle and skin (0: frictionless; needle-tissue values 0.12-0.34, dry skin about 0.5, see the docs),
-    regularised over the slip ``friction_slip_mm`` per step (default 1 % of the path's mesh size): a point that
-    slips less sticks elastically (see :mod:`skinfem.friction`). ``enforcement``: "penalty", the pressure is
+    with an elastic stick: a point slides once its elastic slip reaches ``friction_slip_mm`` (default 1 % of the
+    path's mesh size) and carries its stick's traction from step to step (a return map, see :mod:`skinfem.friction`).
+    ``enforcement``: "penalty", the pressure is
     k x the penetration, so the penetration grows with the pressure and the result depends on k; "augmented-lagrangian",
     the pressure is lambda + k x the penetration, with lambda the pressure at each surface node of the last accepted
     step (an Uzawa update after each step, and passes within a step while a node is deeper than
@@ -531,7 +532,7 @@ class Contact(_Strict):
     friction_coefficient: float = Field(default=0.0, ge=0.0, le=2.0)
     """Coulomb friction coefficient between needle and skin (-); 0 = frictionless."""
     friction_slip_mm: float | None = Field(default=None, gt=0.0, le=0.01)
-    """Slip per step over which friction is regularised (mm); default 1 % of h_path."""
+    """Elastic slip at which a sticking point starts to slide (mm): the stick's compliance; default 1 % of h_path."""
     enforcement: Literal["penalty", "augmented-lagrangian"] = "penalty"
     """How contact is enforced: 'penalty' (p = k x penetration) or 'augmented-lagrangian' (p = lambda + k x
     penetration, lambda updated each accepted step)."""

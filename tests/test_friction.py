@@ -27,10 +27,12 @@ from skinfem.solver import NonlinearSolver
 
 A, L, H = 0.05, 0.1, 0.1  # shaft radius, block width and height (mm)
 MU_F, SQUEEZE, TRAVEL, STEPS = 0.3, 0.002, 0.02, 20  # friction coefficient, squeeze (mm), needle travel (mm)
-EPS = 1e-5  # slip regularisation (mm): 1 % of a step's slip
+EPS = 1e-5  # the stick's elastic slip (mm): 1 % of a step's slip
 
 
-def slide(kind: str):
+def slide(kind: str, travel: float = TRAVEL, steps: int = STEPS, hold: int = 0):
+    """Rows (travel, friction, normal, ...) of the squeeze, of the needle's ``steps`` down to ``travel`` (mm) and of
+    ``hold`` steps more with the needle held there."""
     msh = dolfinx.mesh.create_rectangle(MPI.COMM_WORLD, [[A, -H], [A + L, 0.0]], [8, 8],
                                         dolfinx.mesh.CellType.triangle)
     V = dolfinx.fem.functionspace(msh, ("Lagrange", 2, (2,)))
@@ -88,7 +90,8 @@ def slide(kind: str):
 
     for i in range(1, 5):  # squeeze the block onto the shaft
         row = step(0.0, SQUEEZE * i / 4)
-    rows = [row] + [step(TRAVEL * i / STEPS, SQUEEZE) for i in range(1, STEPS + 1)]
+    rows = [row] + [step(travel * i / steps, SQUEEZE) for i in range(1, steps + 1)]
+    rows += [step(travel, SQUEEZE) for _ in range(hold)]
     solver.destroy()
     return rows
 
@@ -98,10 +101,11 @@ def test_sliding_block_carries_coulomb_friction(kind):
     rows = slide(kind)
     last = rows[-1]
     assert last["normal"] > 0.0
-    # sliding: the friction is mu x the normal force (to the regularisation: (eps/slip)^2/2 ~ 5e-5), and the clamped
-    # face carries it (equilibrium of the block: the bulk stresses against the needle's friction)
-    assert last["friction"] == pytest.approx(MU_F * last["normal"], rel=2e-4)
-    assert abs(last["support"]) == pytest.approx(last["friction"], rel=2e-3)
+    # sliding: the friction is mu x the normal force, and the clamped face carries it (equilibrium of the block:
+    # the bulk stresses against the needle's friction)
+    # the return map's sliding traction is mu p at every point, so both hold to the solver's tolerance
+    assert last["friction"] == pytest.approx(MU_F * last["normal"], rel=1e-9)
+    assert abs(last["support"]) == pytest.approx(last["friction"], rel=1e-9)
     # the needle's first steps only shear the block (stick): less than mu N
     assert rows[1]["friction"] < 0.9 * MU_F * rows[1]["normal"]
     # energy: the needle's work over the travel = frictional dissipation + change of stored energy
@@ -113,3 +117,17 @@ def test_sliding_block_carries_coulomb_friction(kind):
     # and the sliding block dissipates mu N per unit slip: most of the travel is slip
     assert dissipated == pytest.approx(MU_F * last["normal"] * TRAVEL, rel=0.25)
     assert math.isfinite(work)
+
+
+def test_stick_carries_its_traction_from_step_to_step():
+    """A small travel leaves the face stuck, carrying part of mu N. Held there, the stick keeps its traction (the
+    return map keeps the elastic slip; a law that restarts each step's slip from zero lets it creep by about
+    eps T / (mu p) a step, 0.3 % of the force here), and the force at the end of the travel does not depend on how
+    many steps reached it."""
+    travel, hold = 0.0005, 8
+    coarse = slide("plane-strain", travel, 5, hold)
+    fine = slide("plane-strain", travel, 10)
+    end, held = coarse[5], coarse[-1]
+    assert 0.05 < end["friction"] / (MU_F * end["normal"]) < 0.5  # stuck, partly mobilised
+    assert held["friction"] == pytest.approx(end["friction"], rel=2e-3)
+    assert fine[-1]["friction"] == pytest.approx(end["friction"], rel=5e-4)
