@@ -13,8 +13,10 @@ sticks (stiffness mu p / eps); one past it slides and carries mu p (Coulomb's |t
 The accepted state keeps the returned elastic slip e = e_tr eps / max(eps, |e_tr|), so a point that sticks carries
 its traction from step to step: the stick does not creep, whatever the step. This is the backward-Euler return
 map; its tangent (UFL's derivative of the residual) is the consistent one, and not symmetric. e lives at the
-displacement's nodes (set there from the accepted state, 0 where no pressure acts) and is interpolated on the
-surfaces. It is not the gradient of an energy: it enters the residual as a virtual work.
+displacement's nodes, set there from the accepted state and interpolated on the surfaces. A node forgets its stick
+(e = 0) once it is farther than ``reach`` from the needle: not where its own pressure is 0, since the node at the
+edge of a contact zone holds the elastic slip of the surface between it and the next node, which is in contact. It
+is not the gradient of an energy: it enters the residual as a virtual work.
 
 Reported: the axial force of friction on the needle (N, + resisting insertion) and the work dissipated, summed
 over the accepted steps as the traction's work on the step's sliding, mu p <|e_tr| - eps>_+ (mJ; exact for the
@@ -35,15 +37,17 @@ class CoulombFriction:
     ``position(w)`` the current position of the displacement expression w
     (:meth:`skinfem.kinematics.Kinematics.position`), ``surface(density)`` the integral over the contact surfaces
     of a density per reference area (:meth:`skinfem.problem.Problem.on_surface`); ``touchable()`` whether the
-    contact can act on each local dof node (None: all; :meth:`skinfem.probes.NodeProbe.touchable`)."""
+    contact can act on each local dof node (None: all; :meth:`skinfem.probes.NodeProbe.touchable`); ``reach_mm``:
+    the gap beyond which a node forgets its stick (mm)."""
 
     def __init__(self, contact: PenaltyContact, coefficient: float, slip_mm: float, V, position, surface,
-                 axis: int, touchable=None):
+                 axis: int, reach_mm: float, touchable=None):
         self.contact, self.position, self.surface, self.axis = contact, position, surface, axis
         self.touchable = touchable
         msh = V.mesh
         # mu and eps as Constants: scenes that differ only in them share compiled kernels
         self.mu, self.eps = dolfinx.fem.Constant(msh, float(coefficient)), dolfinx.fem.Constant(msh, float(slip_mm))
+        self.reach = dolfinx.fem.Constant(msh, float(reach_mm))
         self.u_n = dolfinx.fem.Function(V, name="friction_u_n")  # displacement of the last accepted state
         self.e_n = dolfinx.fem.Function(V, name="friction_elastic_slip")  # its elastic slip (mm), nodal
         self._e = dolfinx.fem.Function(V)  # the returned elastic slip of the accepted state, before it is in force
@@ -88,10 +92,11 @@ class CoulombFriction:
         return self._forms[key, id(w)][0]
 
     def _returned(self, w) -> dolfinx.fem.Expression:
-        """The returned elastic slip (mm) of the state w, at the displacement's nodes (0 where no pressure acts)."""
+        """The returned elastic slip (mm) of the state w, at the displacement's nodes (0 beyond the reach)."""
         if ("returned", id(w)) not in self._forms:
-            e_tr, length, p = self.trial(w)
-            e = ufl.conditional(ufl.gt(p, 0.0), self.eps / ufl.max_value(self.eps, length), 0.0) * e_tr
+            e_tr, length, _ = self.trial(w)
+            near = ufl.le(self.contact.gap(self.position(w)), self.reach)
+            e = ufl.conditional(near, self.eps / ufl.max_value(self.eps, length), 0.0) * e_tr
             V = self.e_n.function_space
             self._forms["returned", id(w)] = (dolfinx.fem.Expression(e, V.element.interpolation_points()), w)
         return self._forms["returned", id(w)][0]

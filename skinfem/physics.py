@@ -5,6 +5,7 @@ mesh size. The scene says what is modelled; this module says with what stiffness
   the path (the usual E/h scaling: the penalty's compliance stays a fixed fraction of an element's);
 - the augmented Lagrangian's penetration tolerance (mm): 2 % of the tip radius unless given;
 - the friction's elastic slip, where a stick starts to slide (mm): 1 % of h at the path unless given;
+- the gap beyond which a skin node forgets its stick (mm): h at the path;
 - the cohesive law of the crack faces, per layer (:class:`skinfem.cohesive.BilinearBK`: MPa, N/mm, N/mm^3), its
   stiffness ``stiffness_factor`` x E / h unless given;
 - the consumed core's critical strain energy density per layer (MPa): 2 Gc / Rc (cylinder), Gc / Rc (strip).
@@ -34,6 +35,13 @@ def friction_slip(scene) -> float:
     """The elastic slip at which a sticking point starts to slide (mm; see :class:`skinfem.scene.Contact`)."""
     c = scene.contact
     return c.friction_slip_mm if c.friction_slip_mm is not None else 0.01 * scene.mesh.h_path
+
+
+def friction_reach(scene) -> float:
+    """The gap beyond which a skin node forgets its stick (mm, :mod:`skinfem.friction`): a cell at the path, so that
+    the nodes at the edges of a contact zone keep theirs (any reach from a quarter of a cell to two cells gave the
+    same forces, docs/findings/deep.md)."""
+    return scene.mesh.h_path
 
 
 def cohesive_law(scene, layer: str | None = None) -> BilinearBK:

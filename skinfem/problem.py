@@ -90,7 +90,8 @@ class Problem:
         self.bcs = self._boundary_conditions()
         mu_f = scene.contact.friction_coefficient
         self.friction = (CoulombFriction(self.contact, mu_f, physics.friction_slip(scene), self.V, self.kin.position,
-                                         self.on_surface, self.axis, self.nodes.touchable) if mu_f > 0.0 else None)
+                                         self.on_surface, self.axis, physics.friction_reach(scene),
+                                         self.nodes.touchable) if mu_f > 0.0 else None)
 
     def _cracks(self) -> list[SymmetryCrack]:
         if not self.scene.cohesive.enabled or self.scene.consumes_core:

@@ -47,7 +47,7 @@ def slide(kind: str, travel: float = TRAVEL, steps: int = STEPS, hold: int = 0):
     tags = dolfinx.mesh.meshtags(msh, fdim, left, np.full(left.size, 1, dtype=np.int32))
     ds = ufl.Measure("ds", domain=msh, subdomain_data=tags, metadata={"quadrature_degree": 6})(1)
     surface = lambda density: density * weight * ds  # noqa: E731
-    friction = CoulombFriction(contact, MU_F, EPS, V, kin.position, surface, axis=1)
+    friction = CoulombFriction(contact, MU_F, EPS, V, kin.position, surface, axis=1, reach_mm=L / 8)
 
     F = kin.F(u)
     W_iso, U = ogden.split_energy(F, [0.1], [2.0], 2.0)
