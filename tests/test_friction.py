@@ -9,6 +9,7 @@ into friction: work = frictional dissipation + change of stored energy.
 """
 
 import math
+from pathlib import Path
 
 import dolfinx
 import dolfinx.fem.petsc
@@ -23,6 +24,8 @@ from skinfem.contact import PenaltyContact
 from skinfem.friction import CoulombFriction
 from skinfem.kinematics import Kinematics
 from skinfem.needle import Frustum
+from skinfem.scene import load_scene
+from skinfem.simulation import run
 from skinfem.solver import NonlinearSolver
 
 A, L, H = 0.05, 0.1, 0.1  # shaft radius, block width and height (mm)
@@ -131,3 +134,24 @@ def test_stick_carries_its_traction_from_step_to_step():
     assert 0.05 < end["friction"] / (MU_F * end["normal"]) < 0.5  # stuck, partly mobilised
     assert held["friction"] == pytest.approx(end["friction"], rel=2e-3)
     assert fine[-1]["friction"] == pytest.approx(end["friction"], rel=5e-4)
+
+
+def test_friction_on_a_tented_skin_does_not_depend_on_the_step():
+    """The deep plane-strain scene before its first erosion: the blade tents the skin and the skin slides and sticks
+    along its flanks, with contact zones whose edges move. The friction force at 80 um of travel is the same with
+    the largest step halved (a law that forgot the stick at zero-pressure nodes lost 7 % here, 4 to 2 um)."""
+    scene_file = Path(__file__).resolve().parent.parent / "demos" / "deep_insertion_plane_strain.toml"
+    base = ["mesh.size_path_mm=0.012", 'cohesive.core_criterion="nonlocal"', "motion.final_depth_mm=0.08",
+            "output.xdmf=false", "output.plots=false", "output.render=false"]
+    forces = []
+    for step in (0.004, 0.002):
+        result = run(load_scene(scene_file, base + [f"solver.max_travel_per_step_mm={step}"]), None,
+                     log=lambda msg: None)
+        last = result.rows[-1]
+        assert last["needle_travel_mm"] == pytest.approx(0.08)
+        assert last["crack_through_mm"] == 0.0  # not cut yet
+        forces.append((last["friction_force_N"], last["reaction_force_N"]))
+    (f4, total4), (f2, total2) = forces
+    assert 0.05 * total4 < f4  # friction is a share of the force
+    assert f2 == pytest.approx(f4, rel=0.01)
+    assert total2 == pytest.approx(total4, rel=0.002)
