@@ -37,11 +37,11 @@ class CoulombFriction:
     ``position(w)`` the current position of the displacement expression w
     (:meth:`skinfem.kinematics.Kinematics.position`), ``surface(density)`` the integral over the contact surfaces
     of a density per reference area (:meth:`skinfem.problem.Problem.on_surface`); ``touchable()`` whether the
-    contact can act on each local dof node (None: all; :meth:`skinfem.probes.NodeProbe.touchable`); ``reach_mm``:
+    contact can act on each local dof node (or None: on all; :meth:`skinfem.probes.NodeProbe.touchable`); ``reach_mm``:
     the gap beyond which a node forgets its stick (mm)."""
 
     def __init__(self, contact: PenaltyContact, coefficient: float, slip_mm: float, V, position, surface,
-                 axis: int, reach_mm: float, touchable=None):
+                 axis: int, reach_mm: float, touchable=lambda: None):
         self.contact, self.position, self.surface, self.axis = contact, position, surface, axis
         self.touchable = touchable
         msh = V.mesh
@@ -112,7 +112,7 @@ class CoulombFriction:
         self.start_step()
         self.dissipated += assemble_scalar(self._form("dissipation", w))
         self._e.interpolate(self._returned(w))
-        touchable = self.touchable() if self.touchable is not None else None
+        touchable = self.touchable()
         if touchable is not None:
             bs = self._e.function_space.dofmap.index_map_bs
             self._e.x.array.reshape(-1, bs)[~touchable] = 0.0

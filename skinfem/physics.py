@@ -39,8 +39,8 @@ def friction_slip(scene) -> float:
 
 def friction_reach(scene) -> float:
     """The gap beyond which a skin node forgets its stick (mm, :mod:`skinfem.friction`): a cell at the path, so that
-    the nodes at the edges of a contact zone keep theirs (any reach from a quarter of a cell to two cells gave the
-    same forces, docs/findings/deep.md)."""
+    the nodes at the edges of a contact zone keep theirs (how little the forces depend on it: docs/findings/deep.md,
+    2026-12-25, later)."""
     return scene.mesh.h_path
 
 

@@ -518,12 +518,11 @@ class Contact(_Strict):
     mu between needle and skin (0: frictionless; needle-tissue values 0.12-0.34, dry skin about 0.5, see the docs),
     with an elastic stick: a point slides once its elastic slip reaches ``friction_slip_mm`` (default 1 % of the
     path's mesh size) and carries its stick's traction from step to step (a return map, see :mod:`skinfem.friction`).
-    ``enforcement``: "penalty", the pressure is
-    k x the penetration, so the penetration grows with the pressure and the result depends on k; "augmented-lagrangian",
-    the pressure is lambda + k x the penetration, with lambda the pressure at each surface node of the last accepted
-    step (an Uzawa update after each step, and passes within a step while a node is deeper than
-    ``penetration_tolerance_mm`` in the needle), so the penetration is held to that tolerance and the result no
-    longer depends on k (see :mod:`skinfem.contact`)."""
+    ``enforcement``: "penalty", the pressure is k x the penetration, so the penetration grows with the pressure and
+    the result depends on k; "augmented-lagrangian", the pressure is lambda + k x the penetration, with lambda the
+    pressure at each surface node of the last accepted step (an Uzawa update after each step, and passes within a
+    step while a node is deeper than ``penetration_tolerance_mm`` in the needle), so the penetration is held to that
+    tolerance and the result no longer depends on k (see :mod:`skinfem.contact`)."""
 
     penalty_factor: float = Field(default=50.0, gt=0.0, le=1e6)
     """Contact penalty as a multiple of E_top / h_path (-)."""

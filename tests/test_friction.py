@@ -31,6 +31,7 @@ from skinfem.solver import NonlinearSolver
 A, L, H = 0.05, 0.1, 0.1  # shaft radius, block width and height (mm)
 MU_F, SQUEEZE, TRAVEL, STEPS = 0.3, 0.002, 0.02, 20  # friction coefficient, squeeze (mm), needle travel (mm)
 EPS = 1e-5  # the stick's elastic slip (mm): 1 % of a step's slip
+DEEP = Path(__file__).resolve().parent.parent / "demos" / "deep_insertion_plane_strain.toml"
 
 
 def slide(kind: str, travel: float = TRAVEL, steps: int = STEPS, hold: int = 0):
@@ -140,12 +141,11 @@ def test_friction_on_a_tented_skin_does_not_depend_on_the_step():
     """The deep plane-strain scene before its first erosion: the blade tents the skin and the skin slides and sticks
     along its flanks, with contact zones whose edges move. The friction force at 80 um of travel is the same with
     the largest step halved (a law that forgot the stick at zero-pressure nodes lost 7 % here, 4 to 2 um)."""
-    scene_file = Path(__file__).resolve().parent.parent / "demos" / "deep_insertion_plane_strain.toml"
     base = ["mesh.size_path_mm=0.012", 'cohesive.core_criterion="nonlocal"', "motion.final_depth_mm=0.08",
             "output.xdmf=false", "output.plots=false", "output.render=false"]
     forces = []
     for step in (0.004, 0.002):
-        result = run(load_scene(scene_file, base + [f"solver.max_travel_per_step_mm={step}"]), None,
+        result = run(load_scene(DEEP, base + [f"solver.max_travel_per_step_mm={step}"]), None,
                      log=lambda msg: None)
         last = result.rows[-1]
         assert last["needle_travel_mm"] == pytest.approx(0.08)
