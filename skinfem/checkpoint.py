@@ -4,10 +4,10 @@ complete one readable, and read back by ``skinfem run --resume DIR``.
 A state is a nested dict (lists allowed) of dolfinx Functions, numbers, strings and None
 (:meth:`skinfem.stepping.Stepper.state`, :meth:`skinfem.problem.Problem.state`, ...); numbers are the same on
 every rank. A Function is stored independently of the partition, by the original (input) index of each cell and
-the cell-local dof, so that a run resumes on a mesh partitioned otherwise (the partitioner is not deterministic
-under MPI). Rank 0 gathers and writes ``checkpoint/state.<n>.npz`` (to a temporary name, synced, then renamed) and
-then ``checkpoint/latest.json`` (step, time, mesh fingerprint) the same way, and removes older states. Resuming
-reads the state into a template: the state of the freshly built run, whose Functions receive the values.
+the cell-local dof, so that a run resumes on a mesh partitioned otherwise (on another number of ranks, or by a
+threaded partitioner). Rank 0 gathers and writes ``checkpoint/state.<n>.npz`` (to a temporary name, synced, then
+renamed) and then ``checkpoint/latest.json`` (step, time, mesh fingerprint) the same way, and removes older states.
+Resuming reads the state into a template: the state of the freshly built run, whose Functions receive the values.
 """
 
 from __future__ import annotations

@@ -12,6 +12,7 @@ Cell tags: 10*(i+1) for layer i outside the cohesive cylinder, 10*(i+1)+1 inside
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 
 import dolfinx
@@ -71,6 +72,9 @@ def build(scene, comm: MPI.Comm = MPI.COMM_WORLD) -> Model:
         kind = scene.skin.model
         if comm.rank == 0:
             _geometry(scene)
+        # PT-Scotch partitions with threads, differently from one run to the next; one thread partitions alike
+        # every time (a user's setting of SCOTCH_PTHREAD_NUMBER is kept)
+        os.environ.setdefault("SCOTCH_PTHREAD_NUMBER", "1")
         msh, ct, ft = model_to_mesh(
             gmsh.model, comm, 0, gdim=2 if scene.skin.dim == 2 else 3,
             partitioner=dolfinx.mesh.create_cell_partitioner(dolfinx.mesh.GhostMode.shared_facet))

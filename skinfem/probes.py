@@ -27,6 +27,7 @@ class NodeProbe:
         fdim = model.mesh.topology.dim - 1
         self.top = dolfinx.fem.locate_dofs_topological(V, fdim, model.facet_tags.find(FACETS["top"]))
         self.nown = V.dofmap.index_map.size_local
+        self._flags = dolfinx.la.vector(V.dofmap.index_map, 1)  # a per-node flag carried between ranks
 
     def gaps(self, X: np.ndarray, nodes: np.ndarray, u) -> np.ndarray:
         """Signed distance (mm) from the needle of the nodes ``nodes`` (reference coordinates X, one row each)
@@ -40,7 +41,7 @@ class NodeProbe:
             return None
         held = np.zeros(self.X.shape[0], dtype=bool)
         held[self.V.dofmap.list[self.erosion.living_cells()].ravel()] = True
-        return held
+        return self._on_any_rank(held)
 
     def touchable(self) -> np.ndarray | None:
         """Whether the needle's contact can act on each of this rank's dof nodes (local, then ghost): with a
@@ -55,7 +56,16 @@ class NodeProbe:
         touch = np.zeros(self.X.shape[0], dtype=bool)
         touch[self.top] = held[self.top]
         touch[self.V.dofmap.list[self.erosion.cells_next_to_hole()].ravel()] = True
-        return touch
+        return self._on_any_rank(touch)
+
+    def _on_any_rank(self, flags: np.ndarray) -> np.ndarray:
+        """``flags`` (one per local, then ghost, dof node) made true on every rank where any rank has it true: the
+        rank owning a node on the partition's edge need not hold every cell around it (a cell that only touches
+        its cells at that node is on another rank alone), so a node-from-cells flag is its ranks' union."""
+        self._flags.array[:] = flags
+        self._flags.scatter_reverse(dolfinx.la.InsertMode.add)
+        self._flags.scatter_forward()
+        return self._flags.array > 0.5
 
     def all_gaps(self, w) -> tuple[np.ndarray, np.ndarray | None]:
         """(signed distance (mm) from the needle of every local dof node displaced by w, whether the contact can act

@@ -87,6 +87,40 @@ def test_serial_equals_two_ranks(kind, tmp_path):
         assert serial[-1]["eroded_energy_mJ"] > 0 and serial[-1]["crack_through_mm"] > 0.0
 
 
+def _node_flags(folder: Path) -> dict:
+    """{rounded reference position: (held, touchable), one per pattern} of every node in the ``nodes<rank>.npz``
+    files of folder."""
+    import numpy as np
+
+    flags = {}
+    for f in sorted(folder.glob("nodes*.npz")):
+        d = np.load(f)
+        for x, h, t in zip(np.round(d["X"], 9), d["held"], d["touchable"]):
+            flags[tuple(x)] = (tuple(h), tuple(t))
+    return flags
+
+
+def test_a_node_is_skin_if_a_living_cell_on_any_rank_holds_it(tmp_path):
+    """A node on the partition's edge whose owner does not hold every cell around it (one touching its cells only
+    at that node lives on the other rank alone): held and touchable by the needle as in the serial run, node by
+    node, with a scattered half of the mesh eroded in each of 24 patterns (the owner's view alone, as before
+    2026-12-25, gets 3 nodes wrong here; the ranks' contact, friction and penetration then differed from the
+    serial run's at such nodes)."""
+    from rank_nodes import write_node_flags
+
+    (tmp_path / "serial").mkdir()
+    (tmp_path / "mpi").mkdir()
+    write_node_flags(tmp_path / "serial")
+    p = subprocess.run(["mpirun", "-n", "2", sys.executable, str(REPO / "tests" / "rank_nodes.py"),
+                        str(tmp_path / "mpi")], capture_output=True, text=True, cwd=REPO, timeout=600)
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    serial, parallel = _node_flags(tmp_path / "serial"), _node_flags(tmp_path / "mpi")
+    assert serial.keys() == parallel.keys()
+    held = [k for k, v in serial.items() if v[0][0]]
+    assert 0 < len(held) < len(serial)  # a pattern erodes some of the nodes' cells, not all
+    assert {k: v for k, v in parallel.items() if v != serial[k]} == {}
+
+
 PICTURES = {
     "plane-strain": ['skin.model="plane-strain"', "motion.final_depth_mm=0.02", "mesh.size_path_mm=0.008"],
     "quarter": CASES["quarter"],
