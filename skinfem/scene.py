@@ -628,7 +628,11 @@ class Solver(_Strict):
     max_travel_per_step_mm: float | None = Field(default=None, gt=0.0, le=1.0)
     """Largest needle travel per step (mm): bounds the step by the needle speed, with dt_max_s."""
     max_cutbacks: int = Field(default=40, ge=0, le=60)  # per step; dt_min_s is the real floor
-    """Cutbacks (halvings) allowed per step."""
+    """Cutbacks allowed per step."""
+    cutback: Literal["halving", "accelerating"] = "halving"
+    """How a failed attempt shortens the step: 'halving', or 'accelerating', the k-th failure of a step cutting it
+    by 2^k (1/2, 1/8, 1/64, ...: a snap that needs 2^-15 of the step is reached in 5 attempts instead of 15, at most
+    2^(k-1) shorter than halving would have found)."""
     easy_iterations: int = Field(default=5, ge=1, le=50)
     """A step with at most this many Newton iterations lets the next grow (by step_growth)."""
     step_growth: float = Field(default=1.5, gt=1.0, le=4.0)

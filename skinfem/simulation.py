@@ -118,7 +118,7 @@ def time_control(scene) -> TimeControl:
         outs = list(np.arange(scene.output.interval_s, end * (1 + 1e-12), scene.output.interval_s))
     return TimeControl(end=end, dt_initial=dt0, dt_min=s.dt_min_s, dt_max=dt_max, max_cutbacks=s.max_cutbacks,
                        easy_iterations=s.easy_iterations, grow=s.step_growth, recall=s.recall_snap_step,
-                       output_times=outs)
+                       accelerate=s.cutback == "accelerating", output_times=outs)
 
 
 @dataclass(frozen=True)

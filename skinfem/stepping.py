@@ -61,6 +61,7 @@ class TimeControl:
     cut: float = 0.5
     calm: int = 3
     recall: bool = False
+    accelerate: bool = False  # the k-th failed attempt of a step cuts it by cut^k, not cut
     output_times: list[float] = field(default_factory=list)
 
 
@@ -158,7 +159,7 @@ class Stepper(ABC):
                         constraint.restore()
                     cutbacks += 1
                     failed += SolverError.iterations_of(err)
-                    tried, step = step, step * control.cut
+                    tried, step = step, step * control.cut ** (cutbacks if control.accelerate else 1)
                     if control.recall and cutbacks == 2 and recalled > 0.0:
                         step = min(step, recalled)
                     if step < control.dt_min or cutbacks > control.max_cutbacks:

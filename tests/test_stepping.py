@@ -4,6 +4,7 @@ exactly; below dt_min the run stops with a clear message and the history written
 from __future__ import annotations
 
 import csv
+import math
 
 import pytest
 
@@ -122,6 +123,24 @@ def test_recall_enters_each_later_snap_with_two_failures():
     assert entries[False] == [6, 6, 6]
     assert entries[True] == [6, 2, 2]
     assert 0.0 < infos[-1].recall_next <= 1e-3
+
+
+@pytest.mark.parametrize("need", [2.0**-k for k in (1, 3, 4, 6, 10, 15)])
+def test_accelerating_cutbacks_reach_a_snap_in_fewer_attempts(need):
+    """A snap crossed only by a step of at most ``need`` of the one that met it: halving takes n = log2(1/need)
+    failures and lands on it; ``accelerate`` (the k-th failure cuts by 2^k) takes the least m with m(m+1)/2 >= n
+    and lands at most 2^(m-1) below it (above half of ``need`` when it is a triangular power: 2^-1, 2^-3, 2^-6,
+    2^-10, 2^-15)."""
+    n = round(-math.log2(need))
+    m = next(m for m in range(1, 20) if m * (m + 1) // 2 >= n)
+    for accelerate, failures in ((False, n), (True, m)):
+        toy = Snaps([0.2], need * 0.05)
+        infos = toy.run(TimeControl(end=0.3, dt_initial=0.05, dt_min=1e-9, dt_max=0.05, max_cutbacks=40,
+                                    accelerate=accelerate))
+        crossing = next(i for i in infos if i.cutbacks)
+        assert crossing.cutbacks == failures
+        assert crossing.dt == pytest.approx(0.05 * 2.0 ** -(m * (m + 1) // 2 if accelerate else n))
+        assert crossing.dt <= need * 0.05 + 1e-15 and infos[-1].time == pytest.approx(0.3)
 
 
 def test_gives_up_below_dt_min_with_the_last_good_time():
