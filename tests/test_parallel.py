@@ -108,6 +108,8 @@ def test_a_node_is_skin_if_a_living_cell_on_any_rank_holds_it(tmp_path):
     serial run's at such nodes)."""
     from rank_nodes import write_node_flags
 
+    if shutil.which("mpirun") is None:
+        pytest.fail("mpirun not found: the environment (env/packages.txt) installs openmpi-bin")
     (tmp_path / "serial").mkdir()
     (tmp_path / "mpi").mkdir()
     write_node_flags(tmp_path / "serial")
