@@ -28,9 +28,10 @@ from skinfem.scene import load_run_scene, load_scene
 from skinfem.simulation import run
 
 COMMON = ["output.render=false", "output.xdmf=false", "output.plots=false"]
-SCENES = {  # model -> (scene file, travel (mm) profiled)
-    "plane-strain": ("demos/puncture_plane_strain.toml", 0.06),
-    "quarter": ("demos/puncture_quarter.toml", 0.04),
+SCENES = {  # model -> (scene file, travel (mm) profiled, the scene's settings of the published tables)
+    "plane-strain": ("demos/puncture_plane_strain.toml", 0.06,
+                     ['solver.analysis="dynamic"', 'solver.cutback="halving"']),  # the demo before 2026-12-25
+    "quarter": ("demos/puncture_quarter.toml", 0.04, []),
 }
 FRESH = 'solver.factorisation="every-iteration"'
 VARIANTS = {  # the route taken, step by step: the starting point first
@@ -160,7 +161,7 @@ def main() -> None:
                 for name, options in STORAGE.items()]
     else:
         runs = [(model, name, lambda m=model, v=name: profile(SCENES[m][0], args.depth or SCENES[m][1],
-                                                              [*VARIANTS[v], *args.set]))
+                                                              [*SCENES[m][2], *VARIANTS[v], *args.set]))
                 for model in args.model or list(SCENES) for name in args.variant or list(VARIANTS)]
     for model, name, measure in runs:
         p = measure()

@@ -34,10 +34,12 @@ from skinfem.simulation import run_or_stop
 
 SCENE = Path(__file__).resolve().parent.parent / "demos" / "puncture_plane_strain.toml"
 COMMON = ["output.render=false", "output.xdmf=false", "output.plots=false", "motion.final_depth_mm=0.17"]
+#: the plane-strain demo as its published tables ran it (since 2026-12-25 the demo takes the hybrid analysis)
+DYNAMIC = ['solver.analysis="dynamic"', 'solver.cutback="halving"']
 
 
 def one(label: str, extra: list[str]) -> dict:
-    scene = load_scene(SCENE, COMMON + extra)
+    scene = load_scene(SCENE, COMMON + DYNAMIC + extra)
     r, status = run_or_stop(scene, log=lambda m: None)
     ev = r.events_by_name
     peak, punct = ev.get("insertion_force"), ev.get("epidermis_puncture")

@@ -51,11 +51,13 @@ PLANE_STRAIN_PUNCTURE = Path(__file__).resolve().parent.parent / "demos" / "punc
 
 
 def plane_strain_puncture(h: float, *overrides: str) -> tuple[Scene, RunResult]:
-    """The plane-strain puncture demo (generalized-alpha dynamics unless ``overrides`` say otherwise) to 200 um of
-    travel with the mesh size ``h`` (mm) on the path, without output files: the run that the puncture and the hybrid
-    analysis tests share (their modules are one xdist group, so one worker pays for it once)."""
+    """The plane-strain puncture demo under generalized-alpha dynamics throughout (the demo itself takes the hybrid
+    analysis; ``overrides`` may choose another) to 200 um of travel with the mesh size ``h`` (mm) on the path,
+    without output files: the run that the puncture and the hybrid analysis tests share (their modules are one xdist
+    group, so one worker pays for it once)."""
     return run_once(PLANE_STRAIN_PUNCTURE, ["output.xdmf=false", "output.render=false", "output.plots=false",
-                                            "motion.final_depth_mm=0.2", f"mesh.size_path_mm={h}", *overrides])
+                                            "motion.final_depth_mm=0.2", f"mesh.size_path_mm={h}",
+                                            'solver.analysis="dynamic"', *overrides])
 
 
 # The groups that take longest (CPU seconds on vm, 2026-12-20: 300, 226, 160, 150, 113, 81, 62), handed to the

@@ -27,7 +27,7 @@ pytestmark = pytest.mark.xdist_group("plane-strain-puncture")
 
 
 def _run(analysis: str, snap: str = "inertia"):
-    if analysis == "dynamic":  # the demo's own analysis
+    if analysis == "dynamic":  # the shared run: generalized-alpha throughout
         return plane_strain_puncture(H)[1]
     return plane_strain_puncture(H, f'solver.analysis="{analysis}"', f'solver.snap="{snap}"')[1]
 
