@@ -3,14 +3,17 @@
     env/run python3 benchmarks/scaling.py solvers --refine 0.5 1.0 1.4 2.0   # one Newton system per mesh
     env/run python3 benchmarks/scaling.py solvers --refine 2.5 --solver "MUMPS Cholesky, out of core"
     env/run python3 benchmarks/scaling.py ranks --refine 1.0                  # a run, serial and mpirun -n 2
+    env/run python3 benchmarks/scaling.py bandwidth                           # the memory's, 1 and 2 ranks
 
 ``solvers``: the paper's scene on the quarter model, undeformed, the needle where it is half-way through the run
 (the first Newton system of a step: contact, layers), solved by MUMPS Cholesky and by GMRES with algebraic multigrid
 (GAMG, with the rigid-body near-nullspace) to the relative residual 1e-8; wall times of set-up (factorisation, or
 the multigrid hierarchy) and solve, Krylov iterations, the solution's difference from the direct one, and memory
 (MUMPS' own count, and the process's peak resident size). ``ranks``: the indentation to 20 um, serial and on 2
-ranks, with the split of the wall time (PETSc's event log) and the force of both. Both write markdown to
-benchmarks/output/.
+ranks, with the split of the wall time (PETSc's event log) and the force of both. ``bandwidth``: the memory
+bandwidth one rank gets alone and each of two ranks gets together (a STREAM-like triad on arrays far larger than the
+caches), the bound on what two ranks can gain in memory-bound work such as the triangular solves of a kept
+factorisation. Each writes markdown to benchmarks/output/.
 """
 
 from __future__ import annotations
@@ -186,6 +189,45 @@ def ranks(refines: list[float], overrides: list[str]) -> None:
     _write("ranks.md", lines)
 
 
+def _triad() -> None:
+    """On every rank at once: a = b + s c on 2^25 doubles per array, ten times; one JSON line on rank 0 with the
+    slowest rank's best time and the bytes moved (numpy's two passes: 5 arrays' traffic, 40 bytes an element)."""
+    import numpy as np
+
+    n = 2**25
+    a, b, c = np.zeros(n), np.random.default_rng(1).random(n), np.random.default_rng(2).random(n)
+    best = float("inf")
+    for _ in range(10):
+        MPI.COMM_WORLD.Barrier()
+        t = time.perf_counter()
+        np.multiply(c, 3.0, out=a)
+        np.add(a, b, out=a)
+        best = min(best, MPI.COMM_WORLD.allreduce(time.perf_counter() - t, op=MPI.MAX))
+    if MPI.COMM_WORLD.rank == 0:
+        print(json.dumps(dict(ranks=MPI.COMM_WORLD.size, seconds=best, bytes_per_rank=40 * n)), flush=True)
+
+
+def bandwidth() -> None:
+    lines = [f"Memory bandwidth, a triad on every rank at once ({date.today()}, {platform.node()})", "",
+             "| ranks | GB/s per rank | GB/s in all | in all against one rank |", "|---|---|---|---|"]
+    alone = None
+    for n in (1, 2):
+        cmd = [sys.executable, __file__, "_triad"]
+        if n > 1:
+            cmd = ["mpirun", "-n", str(n), *cmd]
+        with mpirun_environment(n) as env:
+            p = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, env=env)
+        found = [line for line in p.stdout.splitlines() if line.startswith("{")]
+        if p.returncode != 0 or not found:
+            raise SystemExit(f"{' '.join(cmd)} failed:\n{p.stdout[-2000:]}\n{p.stderr[-2000:]}")
+        d = json.loads(found[-1])
+        per = d["bytes_per_rank"] / d["seconds"] / 1e9
+        alone = alone or per
+        lines.append(f"| {n} | {per:.2f} | {n * per:.2f} | {n * per / alone:.2f} |")
+        print(lines[-1], flush=True)
+    _write("bandwidth.md", lines)
+
+
 def _write(name: str, lines: list[str]) -> None:
     if MPI.COMM_WORLD.rank == 0:
         OUT.mkdir(parents=True, exist_ok=True)
@@ -195,7 +237,7 @@ def _write(name: str, lines: list[str]) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("what", choices=["solvers", "ranks", "_run"])
+    ap.add_argument("what", choices=["solvers", "ranks", "bandwidth", "_run", "_triad"])
     ap.add_argument("--refine", type=float, nargs="+", default=[1.0])
     ap.add_argument("--set", action="append", default=[], help="scene override, as for skinfem run")
     ap.add_argument("--solver", choices=list(SOLVERS), action="append", help=f"default: {DEFAULT_SOLVERS}")
@@ -204,6 +246,10 @@ def main() -> None:
         solvers(args.refine, args.solver or DEFAULT_SOLVERS)
     elif args.what == "ranks":
         ranks(args.refine, args.set)
+    elif args.what == "bandwidth":
+        bandwidth()
+    elif args.what == "_triad":
+        _triad()
     else:
         _one_run(args.refine[0], args.set)
 
