@@ -329,6 +329,8 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
                 pass
         stepper.close()  # the run's stepper owns every solver (the hybrid's and the impact's their skin's too)
     rows = history.rows
+    stopped = "" if failure is None else (f"run stopped at t = {failure.t:.6g} s (depth "
+                                          f"{(problem.travel - scene.needle.initial_gap_mm) * 1e3:.2f} um): {failure}")
     found = puncture_events.detect(rows, scene.skin.layers[0].thickness_mm, edge, names[0], layer_bottoms)
     if problem.fracture and found:  # events.csv and the summary are for runs that can puncture
         if out is not None and comm.rank == 0:
@@ -350,15 +352,13 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
         if (note := residual_warning(rows, bool(problem.visco))):
             say("skinfem: warning: " + note)
         summary = summaries.summarise(scene, rows, found, result.wall, dofs, totals["newton"], energy_balance(rows),
-                                      stepper.stop_reason)
+                                      stepper.stop_reason, stopped)
         if out is not None:
             _on_every_rank(comm, lambda: (out / "summary.md").write_text(summaries.markdown(summary)), rank0=True)
         say(summaries.log_block(summary))
     if failure is not None:
         where = f"; history up to t = {failure.t:.6g} s is in {out}" if out is not None else ""
-        raise RunError(f"run stopped at t = {failure.t:.6g} s (depth "
-                       f"{(problem.travel - scene.needle.initial_gap_mm) * 1e3:.2f} um): "
-                       f"{failure}{where}", result) from failure
+        raise RunError(stopped + where, result) from failure
     ended = f" ({result.stop_reason})" if result.stop_reason else ""
     snaps = f", {hybrid.snaps} steps quasi-static Newton could not take" if hybrid else ""
     failed = totals["failed_newton"]

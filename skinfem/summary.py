@@ -27,9 +27,10 @@ def _material(needle) -> tuple[str, NeedleMaterial] | None:
 
 
 def summarise(scene, rows: list[dict], events: list, wall_s: float, dofs: int, newton: int, energy: str,
-              ended: str = "") -> dict:
+              ended: str = "", stopped: str = "") -> dict:
     """The summary's numbers (a dict; lengths in mm, forces in N, stresses in MPa); ``ended``: why the run ended
-    before its end time ("" if it did not)."""
+    before its end time as it should (an impact's rebound; "" if it did not); ``stopped``: where and why a run that
+    failed stopped ("" if it did not), its numbers then those of the history up to there."""
     by = {e.name: e for e in events}
     last = rows[-1]
     peak = max(rows, key=lambda r: r["reaction_force_N"])
@@ -38,7 +39,8 @@ def summarise(scene, rows: list[dict], events: list, wall_s: float, dofs: int, n
                travel_mm=last["needle_travel_mm"], tip_depth_mm=last["needle_depth_mm"],
                cut_depth_mm=last.get("crack_through_mm", 0.0), largest_force_N=peak["reaction_force_N"],
                largest_force_travel_mm=peak["needle_travel_mm"], energy=energy,
-               max_stress_MPa={n: max(r[f"max_von_mises_MPa_{n}"] for r in rows) for n in names}, ended=ended)
+               max_stress_MPa={n: max(r[f"max_von_mises_MPa_{n}"] for r in rows) for n in names}, ended=ended,
+               stopped=stopped)
     folded = [r for r in rows if r.get("folded_cells", 0) > 0]
     if folded:  # steps whose mesh no longer follows the skin somewhere (skinfem.quantities.Distortion)
         out.update(folded_steps=len(folded), folded_from_mm=folded[0]["needle_travel_mm"],
@@ -74,6 +76,9 @@ def markdown(s: dict) -> str:
              f"iterations, {s['wall_s']:.1f} s wall.", ""]
     if s.get("ended"):
         lines += [f"**Ended before its end time**: {s['ended']}.", ""]
+    if s.get("stopped"):
+        lines += [f"**Stopped before its end time**: {s['stopped']}. What follows is of the run up to there, "
+                  "which history.csv holds.", ""]
     if "breakthrough_force_N" in s:
         lines.append(f"- **Breakthrough force {1e3 * s['breakthrough_force_N']:.4g} mN{per}** at "
                      f"{1e3 * s['breakthrough_travel_mm']:.1f} um of travel (the largest force before the epidermis "

@@ -152,7 +152,8 @@ def test_gives_up_below_dt_min_with_the_last_good_time():
 
 
 def test_failed_run_keeps_readable_history(tmp_path):
-    """A run whose Newton budget is too small stops with RunError naming where and why; history.csv is intact."""
+    """A run whose Newton budget is too small stops with RunError naming where and why; history.csv is intact, and
+    summary.md says at its top that the run stopped, where and why, in the error's words."""
     scene = load_scene(None, ["motion.final_depth_mm=0.03", "solver.max_iterations=3", "solver.max_cutbacks=0",
                               "output.render=false", "output.plots=false"])
     with pytest.raises(RunError) as err:
@@ -164,3 +165,7 @@ def test_failed_run_keeps_readable_history(tmp_path):
     for row in rows:
         assert float(row["reaction_force_N"]) >= 0.0
     assert (tmp_path / "scene.toml").exists()
+    summary = (tmp_path / "summary.md").read_text()
+    stopped = msg.split("; history up to")[0]
+    assert f"**Stopped before its end time**: {stopped}." in summary
+    assert summary.index("Stopped before") < summary.index("Largest needle force")
