@@ -12,8 +12,8 @@ the multigrid hierarchy) and solve, Krylov iterations, the solution's difference
 (MUMPS' own count, and the process's peak resident size). ``ranks``: the indentation to 20 um, serial and on 2
 ranks, with the split of the wall time (PETSc's event log) and the force of both. ``bandwidth``: the memory
 bandwidth one rank gets alone and each of two ranks gets together (a STREAM-like triad on arrays far larger than the
-caches), the bound on what two ranks can gain in memory-bound work such as the triangular solves of a kept
-factorisation. Each writes markdown to benchmarks/output/.
+caches): what the machine gives two ranks in memory-bound work, to read beside a two-rank speed-up. Each writes
+markdown to benchmarks/output/.
 """
 
 from __future__ import annotations
