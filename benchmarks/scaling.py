@@ -162,6 +162,19 @@ def _one_run(refine: float, overrides: list[str]) -> None:
                               split=split, force=max(x["reaction_force_N"] for x in r.rows))), flush=True)
 
 
+def _child(n: int, args: list[str]) -> dict:
+    """This script run with ``args`` (a hidden subcommand) on ``n`` ranks: the last JSON line it printed."""
+    cmd = [sys.executable, __file__, *args]
+    if n > 1:
+        cmd = ["mpirun", "-n", str(n), *cmd]
+    with mpirun_environment(n) as env:
+        p = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, env=env)
+    found = [line for line in p.stdout.splitlines() if line.startswith("{")]
+    if p.returncode != 0 or not found:
+        raise SystemExit(f"{' '.join(cmd)} failed:\n{p.stdout[-2000:]}\n{p.stderr[-2000:]}")
+    return json.loads(found[-1])
+
+
 def ranks(refines: list[float], overrides: list[str]) -> None:
     lines = [f"Ranks on the quarter indentation to 20 um ({date.today()}, {platform.node()})", "",
              "| DOFs | ranks | wall (s) | speed-up | Newton | s / Newton | Jacobian | residual | factorisation | "
@@ -169,16 +182,7 @@ def ranks(refines: list[float], overrides: list[str]) -> None:
     for refine in refines:
         serial = None
         for n in (1, 2):
-            cmd = [sys.executable, __file__, "_run", "--refine", str(refine), *sum((["--set", o] for o in overrides),
-                                                                                  [])]
-            if n > 1:
-                cmd = ["mpirun", "-n", str(n), *cmd]
-            with mpirun_environment(n) as env:
-                p = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, env=env)
-            found = [line for line in p.stdout.splitlines() if line.startswith("{")]
-            if p.returncode != 0 or not found:
-                raise SystemExit(f"{' '.join(cmd)} failed:\n{p.stdout[-2000:]}\n{p.stderr[-2000:]}")
-            d = json.loads(found[-1])
+            d = _child(n, ["_run", "--refine", str(refine), *sum((["--set", o] for o in overrides), [])])
             serial = serial or d
             s = d["split"]
             per = d["wall"] / max(d["newton"], 1)
@@ -212,15 +216,7 @@ def bandwidth() -> None:
              "| ranks | GB/s per rank | GB/s in all | in all against one rank |", "|---|---|---|---|"]
     alone = None
     for n in (1, 2):
-        cmd = [sys.executable, __file__, "_triad"]
-        if n > 1:
-            cmd = ["mpirun", "-n", str(n), *cmd]
-        with mpirun_environment(n) as env:
-            p = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, env=env)
-        found = [line for line in p.stdout.splitlines() if line.startswith("{")]
-        if p.returncode != 0 or not found:
-            raise SystemExit(f"{' '.join(cmd)} failed:\n{p.stdout[-2000:]}\n{p.stderr[-2000:]}")
-        d = json.loads(found[-1])
+        d = _child(n, ["_triad"])
         per = d["bytes_per_rank"] / d["seconds"] / 1e9
         alone = alone or per
         lines.append(f"| {n} | {per:.2f} | {n * per:.2f} | {n * per / alone:.2f} |")
