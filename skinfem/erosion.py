@@ -383,6 +383,27 @@ class CoreErosion:
         return through, deepest, radius
 
 
+class ErosionOnset:
+    """The onset of erosion as an event the steps land on (:class:`skinfem.stepping.Event`), for the local and
+    nonlocal criteria: its measure is the square root of the front's largest loading (an energy density over W_c,
+    about quadratic in the load, so its root is about linear over a step), armed for a step that starts with no cell
+    due to go and, unless ``every``, before the first erosion (the breakthrough). The row that ends a located step
+    holds the force at which the front's first cell reaches its criterion (the loading within 2 % of 1), not the
+    force of a step's travel later."""
+
+    def __init__(self, erosion: CoreErosion, every: bool):
+        self.erosion, self.every = erosion, every
+
+    def armed(self) -> bool:
+        e = self.erosion
+        if not self.every and e.eroded_energy > 0.0:
+            return False
+        return not e.msh.comm.allreduce(int(e.pending.size), op=MPI.SUM)  # a snap's cascade is no onset
+
+    def measure(self) -> float:
+        return float(np.sqrt(self.erosion.front_ratio()))
+
+
 class FrontSettling:
     """The consumed core's front at a balanced state within a step (the hybrid stepper's settling): the local
     criterion erodes its cells past W_c; Griffith's erodes the whole front on trial and keeps it once the body is

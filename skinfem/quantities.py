@@ -470,7 +470,8 @@ class Kinematics(Quantity):
 
 
 class Effort(Quantity):
-    """The step's Newton iterations (of the attempt kept, and of the attempts that failed and were cut back), Krylov
+    """The step's Newton iterations (of the attempt kept, and of the attempts not kept: those that failed and were cut
+    back, and those taken again shorter to land on an event, :mod:`skinfem.stepping`), Krylov
     iterations, cut-backs and the contact multiplier's Uzawa passes (solves after the first in the attempt kept), its
     size (s) and the wall time since the run began (s; a resumed run's continues from its checkpoint's). Accumulates
     the run's totals (its state)."""

@@ -641,6 +641,11 @@ class Solver(_Strict):
     """A failed step retries at once with the step that crossed the last snap, instead of halving down to it."""
     max_iterations: int = Field(default=25, ge=2, le=500)
     """Newton iterations per solve."""
+    locate_erosion: Literal["off", "first", "every"] = "off"
+    """Land a consumed core's onset of erosion at a step's end: 'first' (the breakthrough), 'every' (each front's),
+    'off' (the onset falls within the step that passes it, the breakthrough then known to a step's travel). A step
+    that takes the front past its criterion is taken again shorter (skinfem.erosion.ErosionOnset); quasi-static and
+    dynamic analyses, local and nonlocal criteria."""
     stall_iterations: int = Field(default=0, ge=0, le=500)
     """A Newton solve whose residual norm has not halved over this many iterations is given up and its step cut
     back (0: off; each failed solve then runs to max_iterations)."""
@@ -814,6 +819,17 @@ class Scene(_Strict):
             raise ValueError(f"output.interval_s = {self.output.interval_s} asks for "
                              f"{motion.end_time / self.output.interval_s:.3g} field outputs over the run's "
                              f"{motion.end_time:.4g} s; allowed at most {MAX_OUTPUTS}")
+        locate = self.solver.locate_erosion
+        if locate != "off":
+            if not (self.cohesive.enabled and self.consumes_core):
+                raise ValueError(f"solver.locate_erosion = {locate!r} acts on a consumed core (cohesive.enabled with "
+                                 f"the axisymmetric model or cohesive.mechanism = 'consumed-core'): use 'off'")
+            if self.cohesive.core_criterion == "griffith":
+                raise ValueError(f"solver.locate_erosion = {locate!r} acts with cohesive.core_criterion 'local' or "
+                                 "'nonlocal', not 'griffith' (whose trial erosions are decided within a step)")
+            if self.solver.analysis == "hybrid":
+                raise ValueError(f"solver.locate_erosion = {locate!r} acts with solver.analysis 'quasi-static' or "
+                                 "'dynamic' (or 'auto' choosing one), not 'hybrid' (which erodes within a step)")
         if 0 < self.solver.stall_iterations >= self.solver.max_iterations:
             raise ValueError(f"solver.stall_iterations = {self.solver.stall_iterations} must be < "
                              f"solver.max_iterations = {self.solver.max_iterations} to act (0: off)")

@@ -24,7 +24,7 @@ from . import mesh as meshing
 from . import regime as regimes
 from . import summary as summaries
 from .assembly import assemble_scalar, compile_form
-from .erosion import FrontSettling
+from .erosion import ErosionOnset, FrontSettling
 from .hybrid import DynamicRelaxation, QuasiStaticWithSnaps, Relaxation
 from .impact import NeedleImpact
 from .newmark import GeneralizedAlpha
@@ -37,6 +37,7 @@ from .progress import Progress
 from .quantities import (ENERGY_TERMS, Clock, CrackExtent, Distortion, Effort, EnergyAudit, Kinematics, NeedleForces,
                          NeedleTravel, Registry, Step, Stresses, TipPosition)
 from .quasistatic import QuasiStatic
+from .scene import SceneError
 from .stepping import Stepper, SteppingError, TimeControl
 
 
@@ -62,7 +63,7 @@ class RunResult:
     events: list = field(default_factory=list)  # skinfem.events.Event of the history
     regime: object = None  # skinfem.regime.Regime: the analysis used and why
     stop_reason: str = ""  # why a run ended before its end time without failing (impact: rebound, depth)
-    failed_newton: float = 0  # Newton iterations of the attempts cut back (not in ``newton``; NaN: not counted)
+    failed_newton: float = 0  # Newton iterations of the attempts not kept (not in ``newton``; NaN: not counted)
 
     @property
     def events_by_name(self) -> dict:
@@ -191,6 +192,10 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     say = log or (lambda msg: print(msg, flush=True) if comm.rank == 0 else None)
     out = Path(out) if out is not None else None
     regime = regimes.estimate(scene)
+    if scene.solver.locate_erosion != "off" and regime.analysis == "hybrid":
+        raise SceneError(f"solver.locate_erosion = {scene.solver.locate_erosion!r}: solver.analysis = 'auto' chose "
+                         "'hybrid', which erodes within a step; set solver.analysis = 'dynamic' or 'quasi-static', "
+                         "or locate_erosion = 'off'")
     if resume and out is None:
         raise ValueError("resume needs the output folder of the run")
     if out is not None and not resume:
@@ -307,7 +312,9 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
 
     failure = None
     try:
-        stepper.run(time_control(scene), on_step, constraint=problem.multiplier, **start)
+        onset = (None if scene.solver.locate_erosion == "off" or problem.erosion is None
+                 else ErosionOnset(problem.erosion, every=scene.solver.locate_erosion == "every"))
+        stepper.run(time_control(scene), on_step, constraint=problem.multiplier, event=onset, **start)
         progress.close()
     except SteppingError as err:
         failure = err
@@ -362,8 +369,9 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     ended = f" ({result.stop_reason})" if result.stop_reason else ""
     snaps = f", {hybrid.snaps} steps quasi-static Newton could not take" if hybrid else ""
     failed = totals["failed_newton"]
-    failed_text = (f"and {failed} in attempts cut back" if not np.isnan(failed) else
-                   "those of attempts cut back not counted before the checkpoint it resumed from")
+    kept_not = "attempts cut back" + (" or located" if scene.solver.locate_erosion != "off" else "")
+    failed_text = (f"and {failed} in {kept_not}" if not np.isnan(failed) else
+                   f"those of {kept_not} not counted before the checkpoint it resumed from")
     say(f"skinfem: done{ended}, {len(rows)} steps, {totals['newton']} Newton iterations ({failed_text}), "
         f"{totals['cutbacks']} cutbacks{snaps}, {result.wall:.1f} s")
     return result

@@ -8,10 +8,12 @@ budget). With ``recall``, a step's second cut-back goes at once to the step that
 is smaller), so that each snap after the first is not found again by halving from a travel-sized step (an eroding
 core's every row: about 15 failed solves). With a ``constraint`` (the augmented Lagrangian's contact multiplier), a
 solved step is solved again at its load as long as the constraint, shown the step's balanced displacement, changes
-(its re-solves count as re-balancing, not as the step's hardness), and a failed step restores it too. Output times
-are hit exactly. Below ``dt_min`` the run stops with
-:class:`SteppingError`; everything accepted before stays written. ``on_step(info)`` may return a reason (str) to end
-the run early (e.g. the needle left the skin).
+(its re-solves count as re-balancing, not as the step's hardness), and a failed step restores it too. With an
+``event`` (the consumed core's onset of erosion), a solved step that takes the event's measure past 1 is taken
+again shorter, to where the measure, linear over the step, reaches it, so that the event lands at a step's end (the
+attempts taken again count as attempts not kept, not as cut-backs). Output times are hit exactly. Below ``dt_min``
+the run stops with :class:`SteppingError`; everything accepted before stays written. ``on_step(info)`` may return a
+reason (str) to end the run early (e.g. the needle left the skin).
 """
 
 from __future__ import annotations
@@ -45,8 +47,9 @@ class StepInfo:
     dt_next: float = 0.0  # the step the next one will try (s): with ``step`` and ``time``, where a resumed run starts
     hold_next: int = 0  # easy steps still needed before the step may grow (after a cut-back)
     recall_next: float = 0.0  # the step that crossed the last snap (s; 0: none yet), with ``recall``
-    failed_newton: int = 0  # Newton iterations of the attempts that failed and were cut back (``newton``: the one kept)
+    failed_newton: int = 0  # Newton iterations of the attempts not kept (cut back or located; ``newton``: the kept)
     passes: int = 0  # the constraint's passes in the attempt kept (each one solve more, its iterations in ``newton``)
+    located: int = 0  # attempts taken again shorter to land on an event (their iterations in ``failed_newton``)
 
 
 @dataclass
@@ -76,6 +79,25 @@ class Constraint(Protocol):
         """Whether the trial state's balanced displacement w violates the constraint, which then tightens itself
         (the step must be solved again); False also once the step has had its passes."""
         ...
+
+
+class Event(Protocol):
+    """A level that a measure of the state crosses, which steps land on rather than step past
+    (:class:`skinfem.erosion.ErosionOnset`)."""
+
+    def armed(self) -> bool:
+        """Whether the step that starts from the accepted state should land on the event."""
+        ...
+
+    def measure(self) -> float:
+        """The measure at the present state (-): the event where it reaches 1; about linear over a step."""
+        ...
+
+
+#: A step lands on an event when it ends with the event's measure in [1, 1 + EVENT_BAND] (-).
+EVENT_BAND = 0.01
+#: Attempts of one step taken again shorter to land on an event; the last one is kept whatever it gives.
+LOCATE_TRIES = 3
 
 
 class Stepper(ABC):
@@ -116,7 +138,7 @@ class Stepper(ABC):
 
     def run(self, control: TimeControl, on_step=None, t0: float = 0.0, dt0: float | None = None,
             n0: int = 0, hold0: int = 0, recall0: float = 0.0,
-            constraint: Constraint | None = None) -> list[StepInfo]:
+            constraint: Constraint | None = None, event: Event | None = None) -> list[StepInfo]:
         """Step from t0 (s) to ``control.end``; a resumed run passes the step to try first (``dt0``), the number
         of steps already taken (``n0``), the easy steps still needed before growth (``hold0``) and the step that
         crossed the last snap (``recall0``)."""
@@ -132,10 +154,11 @@ class Stepper(ABC):
             step = min(dt, next_out - t)
             if next_out - (t + step) < 0.25 * step:  # do not leave a sliver before an output time
                 step = next_out - t
-            cutbacks, failed = 0, 0
+            cutbacks, failed, located, planned = 0, 0, 0, step
             self.save()
             if constraint is not None:
                 constraint.save()
+            start_measure = event.measure() if event is not None and event.armed() else 1.0
             while True:
                 try:
                     self.predict(t, step)
@@ -146,7 +169,6 @@ class Stepper(ABC):
                         stats.newton += more.newton
                         stats.settle_newton += more.newton
                         stats.krylov += more.krylov
-                    break
                 except LinearSolverResourceError as err:
                     self.restore()
                     if constraint is not None:
@@ -167,6 +189,23 @@ class Stepper(ABC):
                             f"step from t = {t:.6g} s failed after {cutbacks} cutbacks "
                             f"(last dt = {tried:.3g}"
                             f" s, dt_min = {control.dt_min:.3g} s): {err}", t, tried, str(err)) from err
+                    continue
+                if event is None or start_measure >= 1.0 or located == LOCATE_TRIES:
+                    break
+                end_measure = event.measure()
+                if end_measure <= 1.0 + EVENT_BAND:
+                    break  # short of the event or on it
+                # past it: again, to where the measure (linear over the step) reaches the band's middle
+                fraction = (1.0 + 0.5 * EVENT_BAND - start_measure) / (end_measure - start_measure)
+                fraction = min(max(fraction, 0.05), 0.95)
+                if step * fraction < control.dt_min:
+                    break
+                self.restore()  # the step went past the event: again, ending where the event is estimated to fall
+                if constraint is not None:
+                    constraint.restore()
+                located += 1
+                failed += stats.newton
+                step *= fraction
             if cutbacks:
                 recalled = step
             t_new = t + step
@@ -180,12 +219,13 @@ class Stepper(ABC):
                 hold = control.calm
             elif easy and hold > 0:
                 hold -= 1
+            worked = planned if located and not cutbacks else step  # a step shortened to an event was not too long
             if easy and hold == 0:
-                dt = min(step * control.grow, control.dt_max)
+                dt = min(worked * control.grow, control.dt_max)
             else:  # a hard or cut-back step, or too soon after one: go on with the step that worked
-                dt = min(step, control.dt_max)
+                dt = min(worked, control.dt_max)
             info = StepInfo(n, t_new, step, stats.newton, stats.krylov, cutbacks, time.perf_counter() - start, is_out,
-                            dt, hold, recalled, failed, passes)
+                            dt, hold, recalled, failed, passes, located)
             infos.append(info)
             t = t_new
             if on_step is not None and (reason := on_step(info)):

@@ -21,6 +21,7 @@ import pytest
 from conftest import run_once
 
 from skinfem import physics
+from skinfem.stepping import EVENT_BAND
 
 SCENE = Path(__file__).resolve().parent.parent / "demos" / "paper.toml"
 COARSE = ['solver.analysis="hybrid"', 'solver.snap="dynamic-relaxation"', "solver.dt_max_s=0.02",
@@ -93,6 +94,37 @@ def test_the_front_loading_rises_to_one_and_no_accepted_state_is_past_it():
     assert 0.5 < loading[first - 1] < 1.0
     for a, b in zip(rows, rows[1:]):
         assert a["core_front_loading"] < 1.0 or b["eroded_energy_mJ"] > a["eroded_energy_mJ"]
+
+
+def _onset(rows: list[dict]) -> tuple[float, float, float]:
+    """(travel (um), force (N), loading) of the first row whose front loading is >= 1, before any erosion."""
+    r = next(r for r in rows if r["core_front_loading"] >= 1.0)
+    assert r["eroded_energy_mJ"] == 0.0
+    return 1e3 * r["needle_travel_mm"], r["reaction_force_N"], r["core_front_loading"]
+
+
+def test_a_located_onset_is_the_fine_steps_breakthrough():
+    """The breakthrough force, the force at which the front's first cell reaches its criterion, with steps of 7.2 um
+    of travel: with the onset located (solver.locate_erosion = 'first') the step that reaches it is taken again
+    shorter and ends with the front's loading in its band, and its force is the one steps eight times finer give,
+    interpolated to the loading 1 (within 1 %); without, it is that of the step that passes it, several per cent
+    higher. Generalized-alpha with rho_inf = 0, so the row's state is the step's end, where the criterion is
+    checked."""
+    common = [*COARSE[3:], "cohesive.enabled=true", 'solver.analysis="dynamic"', "solver.rho_infinity=0"]
+    _, fine = run_once(SCENE, [*common, "solver.dt_max_s=0.0025", "motion.final_depth_mm=0.0747"])
+    rows = fine.rows
+    k = next(i for i, r in enumerate(rows) if r["core_front_loading"] >= 1.0)  # the fine steps' onset, interpolated
+    (f0, l0), (f1, l1) = ((rows[i]["reaction_force_N"], rows[i]["core_front_loading"]) for i in (k - 1, k))
+    reference = f0 + (f1 - f0) * (1.0 - l0) / (l1 - l0)
+    assert l1 - l0 < 0.05  # fine steps: within 5 % of the loading
+    _, coarse = run_once(SCENE, [*common, "solver.dt_max_s=0.02", "motion.final_depth_mm=0.0775"])
+    _, located = run_once(SCENE, [*common, "solver.dt_max_s=0.02", "motion.final_depth_mm=0.0775",
+                                  'solver.locate_erosion="first"'])
+    _, force, loading = _onset(located.rows)
+    assert 1.0 <= loading <= (1.0 + EVENT_BAND) ** 2 + 1e-12
+    assert force == pytest.approx(reference, rel=0.01)
+    _, passed, overshoot = _onset(coarse.rows)
+    assert overshoot > 1.05 and passed > 1.03 * reference
 
 
 def test_eroded_energy_and_balance():

@@ -142,6 +142,12 @@ DICTS = [
     ({"solver": {"stall_iterations": 25}}, ["solver.stall_iterations = 25 must be < solver.max_iterations = 25"]),
     ({"solver": {"stall_iterations": -1}}, ["solver.stall_iterations = -1", "greater than or equal to 0"]),
     ({"solver": {"step_growth": 1.0}}, ["solver.step_growth = 1.0", "greater than 1"]),
+    ({"solver": {"locate_erosion": "first"}}, ["solver.locate_erosion = 'first' acts on a consumed core"]),
+    ({"solver": {"locate_erosion": "all"}}, ["solver.locate_erosion = 'all'", "'first'", "'every'"]),
+    ({"cohesive": {"enabled": True, "core_criterion": "griffith"}, "solver": {"locate_erosion": "every"}},
+     ["solver.locate_erosion = 'every'", "not 'griffith'"]),
+    ({"cohesive": {"enabled": True}, "solver": {"locate_erosion": "first", "analysis": "hybrid"}},
+     ["solver.locate_erosion = 'first'", "not 'hybrid'"]),
     ({"needle": {"length_mm": 0.01}}, ["length_mm = 0.01 must exceed the tip radius"]),
     ({"cohesive": {"depth_mm": 5.0}}, ["cohesive.depth_mm = 5.0 must be <= skin depth"]),
     ({"unknown_section": {}}, ["unknown_section", "unknown key"]),
@@ -240,6 +246,17 @@ def test_preflight_refuses_before_meshing(data, expected):
 def test_forced_cost_passes_and_good_options_pass():
     assert preflight(scene_from_dict(PREFLIGHT[-1][0]), force=True).cells > 3e6
     assert preflight(scene_from_dict({"solver": {"petsc_options": {"ksp_type": "cg", "pc_type": "gamg"}}}))
+
+
+def test_locating_an_onset_in_the_hybrid_analysis_auto_chooses_is_refused_before_meshing(monkeypatch):
+    """'auto' is resolved when a run starts: a slow needle into a skin that breaks takes the hybrid analysis, which
+    erodes within a step, so an onset to locate is refused there, before the mesh (which would fail this test)."""
+    from skinfem import simulation
+
+    scene = scene_from_dict({"cohesive": {"enabled": True}, "solver": {"locate_erosion": "first"}})
+    monkeypatch.setattr(simulation.meshing, "build", lambda *a: pytest.fail("meshed"))
+    with pytest.raises(SceneError, match="solver.analysis = 'auto' chose 'hybrid'"):
+        simulation.run(scene)
 
 
 def test_corpus_is_large():

@@ -11,7 +11,7 @@ import pytest
 from skinfem.scene import load_scene
 from skinfem.simulation import RunError, run, time_control
 from skinfem.solver import SolverError, SolveStats
-from skinfem.stepping import Stepper, SteppingError, TimeControl
+from skinfem.stepping import EVENT_BAND, LOCATE_TRIES, Stepper, SteppingError, TimeControl
 
 
 class Toy(Stepper):
@@ -141,6 +141,43 @@ def test_accelerating_cutbacks_reach_a_snap_in_fewer_attempts(need):
         assert crossing.cutbacks == failures
         assert crossing.dt == pytest.approx(0.05 * 2.0 ** -(m * (m + 1) // 2 if accelerate else n))
         assert crossing.dt <= need * 0.05 + 1e-15 and infos[-1].time == pytest.approx(0.3)
+
+
+class Crossing:
+    """An event at time ``at``: its measure (value / at)^power over the toy's state, armed until it is passed."""
+
+    def __init__(self, toy: Toy, at: float, power: float = 1.0):
+        self.toy, self.at, self.power = toy, at, power
+
+    def armed(self) -> bool:
+        return self.toy.value < self.at
+
+    def measure(self) -> float:
+        return (self.toy.value / self.at) ** self.power
+
+
+@pytest.mark.parametrize("power", [1.0, 2.0, 0.5])
+def test_a_step_lands_on_an_event_instead_of_stepping_past_it(power):
+    """Steps of 0.1 pass an event at t = 0.537 between 0.5 and 0.6. With the event, the step from 0.5 that ends past
+    it is taken again shorter, to the end of the measure's band (1 to 1 + EVENT_BAND: exactly, the measure being
+    linear; curved either way, within the tries allowed, a step landing short of it first); the attempts taken again
+    count as not kept (2 iterations each), not as cut-backs, and the next step is the one planned (0.1: it was not
+    too long)."""
+    at, band = 0.537, 1.0 + EVENT_BAND
+    for located in (False, True):
+        toy = Toy(max_dt=1.0)
+        event = Crossing(toy, at, power) if located else None
+        infos = toy.run(TimeControl(end=1.0, dt_initial=0.1, dt_min=1e-6, dt_max=0.1), event=event)
+        assert infos[-1].time == pytest.approx(1.0) and all(i.cutbacks == 0 for i in infos)
+        on = [i for i in infos if 1.0 <= (i.time / at) ** power <= band]
+        if not located:
+            assert not on and all(i.located == 0 for i in infos)
+            continue
+        assert len(on) == 1 and 1 <= on[0].located <= LOCATE_TRIES
+        if power == 1.0:
+            assert on[0].located == 1 and on[0].time == pytest.approx(at * (1.0 + 0.5 * EVENT_BAND))
+        assert on[0].failed_newton == 2 * on[0].located and on[0].dt_next == pytest.approx(0.1)
+        assert all(i.located == 0 for i in infos if i.time > on[0].time)  # passed: disarmed
 
 
 def test_gives_up_below_dt_min_with_the_last_good_time():
