@@ -2,7 +2,10 @@
 
 - ``peak_force``: the largest needle force (N) and where it happened (in a dynamic run this can be a transient
   of the snap-through, reported as such);
-- ``insertion_force``: the largest force up to the epidermis puncture (the force a designer must supply);
+- ``insertion_force``: the largest force up to the epidermis puncture (the force a designer must supply); where
+  that row is inside a dynamic transient (the skin's kinetic energy above TRANSIENT of its elastic energy: a snap's
+  ringing, whose size follows the step that crossed the snap), its note says so and gives the largest force at a
+  balanced row before the puncture;
 - ``epidermis_puncture``: the first step at which the crack runs from the surface through the top layer
   (``crack_through_mm``: past the onset of softening, or held open by the needle, on the needle's path), with
   the force at that step and the peak force before it (the insertion force);
@@ -32,6 +35,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 DROP = 0.10  # relative force drop that counts as a puncture signature
+#: A row whose skin's kinetic energy is above this fraction of its elastic energy is inside a dynamic transient (-):
+#: the deep demo's rows at a balanced state hold about 1e-9, those ringing in an erosion's snap 1e-2.
+TRANSIENT = 1e-3
 
 
 @dataclass(frozen=True)
@@ -70,7 +76,7 @@ def detect(rows: list[dict], top_thickness_mm: float, edge_mm: float | None = No
     through = next((i for i, r in enumerate(rows) if r.get("crack_through_mm", 0.0) >= top_thickness_mm - 1e-9), None)
     if through is not None:
         before = max(rows[: through + 1], key=lambda r: r["reaction_force_N"])
-        events.append(_event("insertion_force", before))
+        events.append(_event("insertion_force", before, _transient_note(before, rows[: through + 1])))
         events.append(_event("epidermis_puncture", rows[through]))
         names = [name for name, _ in layers or []]
         if "dermis" in names[1:] and "tip_layer" in rows[0]:
@@ -103,6 +109,27 @@ def detect(rows: list[dict], top_thickness_mm: float, edge_mm: float | None = No
     deepest = max(rows, key=lambda r: r["needle_depth_mm"])
     events.append(_event("deepest", deepest, f"tip in the {deepest.get('tip_layer', '?')}"))
     return events
+
+
+def _kinetic_share(row: dict) -> float:
+    """The skin's kinetic energy over its elastic energy in a row (-; 0 where either is not recorded)."""
+    kinetic, elastic = row.get("kinetic_energy_mJ", 0.0), row.get("elastic_energy_mJ", 0.0)
+    return kinetic / elastic if elastic > 0.0 and kinetic > 0.0 else 0.0
+
+
+def _transient_note(row: dict, rows: list[dict]) -> str:
+    """'' for a row at a balanced state; else what the insertion force's row is, and the largest force at a balanced
+    row among ``rows``."""
+    share = _kinetic_share(row)
+    if not share > TRANSIENT:
+        return ""
+    note = f"inside a dynamic transient (kinetic energy {100 * share:.2g} % of the elastic)"
+    balanced = [r for r in rows if not _kinetic_share(r) > TRANSIENT]
+    if balanced:
+        b = max(balanced, key=lambda r: r["reaction_force_N"])
+        note += (f"; the largest at a balanced state before the puncture {b['reaction_force_N']:.4g} N at travel "
+                 f"{1e3 * b['needle_travel_mm']:.1f} um")
+    return note
 
 
 def force_at_depth(rows: list[dict], depth: float):

@@ -49,7 +49,8 @@ def summarise(scene, rows: list[dict], events: list, wall_s: float, dofs: int, n
     out["top_layer"] = names[0]
     if "insertion_force" in by:
         e = by["insertion_force"]
-        out.update(breakthrough_force_N=e.reaction_force_N, breakthrough_travel_mm=e.needle_travel_mm)
+        out.update(breakthrough_force_N=e.reaction_force_N, breakthrough_travel_mm=e.needle_travel_mm,
+                   breakthrough_note=e.note)
     if "epidermis_puncture" in by:
         e = by["epidermis_puncture"]
         out.update(puncture_time_s=e.time_s, puncture_travel_mm=e.needle_travel_mm)
@@ -82,7 +83,7 @@ def markdown(s: dict) -> str:
     if "breakthrough_force_N" in s:
         lines.append(f"- **Breakthrough force {1e3 * s['breakthrough_force_N']:.4g} mN{per}** at "
                      f"{1e3 * s['breakthrough_travel_mm']:.1f} um of travel (the largest force before the epidermis "
-                     "is holed through).")
+                     f"is holed through{'; ' + s['breakthrough_note'] if s.get('breakthrough_note') else ''}).")
     else:
         lines.append(f"- The top layer ({s['top_layer']}) was not holed through in this run.")
     if "puncture_time_s" in s:
@@ -127,8 +128,9 @@ def markdown(s: dict) -> str:
 def log_block(s: dict) -> str:
     """A few lines for the end of the log."""
     per = " per mm" if s["per_mm"] else ""
+    note = f" ({s['breakthrough_note']})" if s.get("breakthrough_note") else ""
     head = (f"breakthrough force {1e3 * s['breakthrough_force_N']:.4g} mN{per} at travel "
-            f"{1e3 * s['breakthrough_travel_mm']:.1f} um" if "breakthrough_force_N" in s
+            f"{1e3 * s['breakthrough_travel_mm']:.1f} um{note}" if "breakthrough_force_N" in s
             else f"the top layer ({s['top_layer']}) was not holed through")
     lines = [f"skinfem: summary: {head}; cut depth {1e3 * s['cut_depth_mm']:.1f} um; tip "
              f"{1e3 * s['tip_depth_mm']:.1f} um below the undeformed surface; largest force "

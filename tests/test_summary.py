@@ -91,6 +91,33 @@ def test_summary_gives_the_surface_dimple_at_puncture():
     assert "ended before its end time: the needle rebounded" in log_block(ended)
 
 
+def test_a_breakthrough_inside_a_snaps_transient_says_so_with_the_balanced_one():
+    """The largest force before the puncture may be a row ringing in a snap (the skin's kinetic energy a few per cent
+    of its elastic energy): the breakthrough keeps it, and its note, in events.csv, the summary and the log, names
+    the transient and gives the largest force at a balanced row before the puncture; a balanced peak has no note."""
+    from skinfem import events
+    from skinfem.summary import log_block, markdown, summarise
+
+    scene = skinfem.load(None, motion={"final_depth_mm": 0.05})
+    top = scene.skin.layers[0].thickness_mm
+
+    def row(t, cut, force, kinetic):
+        r = dict(time_s=t, needle_travel_mm=t, needle_depth_mm=t, reaction_force_N=force, crack_through_mm=cut,
+                 tip_layer="epidermis", elastic_energy_mJ=1e-4, kinetic_energy_mJ=kinetic)
+        r.update({f"max_von_mises_MPa_{layer.name}": 1.0 for layer in scene.skin.layers})
+        return r
+    rows = [row(0.01, 0.0, 2e-3, 1e-13), row(0.02, 0.0, 5.5e-3, 1e-13), row(0.0201, 0.0, 6.1e-3, 5e-6),
+            row(0.03, top, 3e-3, 1e-12)]
+    found = {e.name: e for e in events.detect(rows, top)}
+    e = found["insertion_force"]
+    assert e.reaction_force_N == 6.1e-3 and "inside a dynamic transient (kinetic energy 5 % of the elastic)" in e.note
+    assert "the largest at a balanced state before the puncture 0.0055 N at travel 20.0 um" in e.note
+    s = summarise(scene, rows, list(found.values()), 1.0, 100, 10, "energy: fine")
+    assert e.note in markdown(s) and e.note in log_block(s)
+    rows[2]["kinetic_energy_mJ"] = 1e-9  # the same peak at a balanced state
+    assert not {e.name: e for e in events.detect(rows, top)}["insertion_force"].note
+
+
 def test_the_margins_leave_out_what_the_backing_carries():
     """Once the skin is on the patch's backing, the backing takes part of the needle force off the shaft: the
     margins are over the largest force on the needle itself (10 mN with 8 on the backing is 2 on the shaft)."""
