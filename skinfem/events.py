@@ -4,8 +4,8 @@
   of the snap-through, reported as such);
 - ``insertion_force``: the largest force up to the epidermis puncture (the force a designer must supply); where
   that row is inside a dynamic transient (the skin's kinetic energy above TRANSIENT of its elastic energy: a snap's
-  ringing, whose size follows the step that crossed the snap), its note says so and gives the largest force at a
-  balanced row before the puncture;
+  ringing, whose size follows the step that crossed the snap), its note says so and ``balanced_insertion_force``
+  is the largest force at a balanced row before the puncture;
 - ``epidermis_puncture``: the first step at which the crack runs from the surface through the top layer
   (``crack_through_mm``: past the onset of softening, or held open by the needle, on the needle's path), with
   the force at that step and the peak force before it (the insertion force);
@@ -76,7 +76,11 @@ def detect(rows: list[dict], top_thickness_mm: float, edge_mm: float | None = No
     through = next((i for i, r in enumerate(rows) if r.get("crack_through_mm", 0.0) >= top_thickness_mm - 1e-9), None)
     if through is not None:
         before = max(rows[: through + 1], key=lambda r: r["reaction_force_N"])
-        events.append(_event("insertion_force", before, _transient_note(before, rows[: through + 1])))
+        note, balanced = _transient(before, rows[: through + 1])
+        events.append(_event("insertion_force", before, note))
+        if balanced is not None:
+            events.append(_event("balanced_insertion_force", balanced, "the largest force at a balanced row before "
+                                                                       "the puncture"))
         events.append(_event("epidermis_puncture", rows[through]))
         names = [name for name, _ in layers or []]
         if "dermis" in names[1:] and "tip_layer" in rows[0]:
@@ -117,19 +121,19 @@ def _kinetic_share(row: dict) -> float:
     return kinetic / elastic if elastic > 0.0 and kinetic > 0.0 else 0.0
 
 
-def _transient_note(row: dict, rows: list[dict]) -> str:
-    """'' for a row at a balanced state; else what the insertion force's row is, and the largest force at a balanced
-    row among ``rows``."""
+def _transient(row: dict, rows: list[dict]) -> tuple[str, dict | None]:
+    """('', None) for a row at a balanced state; else what the insertion force's row is, and the row of the largest
+    force at a balanced state among ``rows`` (None if none is)."""
     share = _kinetic_share(row)
     if not share > TRANSIENT:
-        return ""
+        return "", None
     note = f"inside a dynamic transient (kinetic energy {100 * share:.2g} % of the elastic)"
     balanced = [r for r in rows if not _kinetic_share(r) > TRANSIENT]
-    if balanced:
-        b = max(balanced, key=lambda r: r["reaction_force_N"])
-        note += (f"; the largest at a balanced state before the puncture {b['reaction_force_N']:.4g} N at travel "
-                 f"{1e3 * b['needle_travel_mm']:.1f} um")
-    return note
+    if not balanced:
+        return note, None
+    b = max(balanced, key=lambda r: r["reaction_force_N"])
+    return note + (f"; the largest at a balanced state before the puncture {b['reaction_force_N']:.4g} N at travel "
+                   f"{1e3 * b['needle_travel_mm']:.1f} um"), b
 
 
 def force_at_depth(rows: list[dict], depth: float):

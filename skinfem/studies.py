@@ -45,12 +45,14 @@ def _summarise(label: str, scene, result, error: str = "") -> dict:
     ev = result.events_by_name
     vm = [max(r[k] for r in rows) for k in rows[0] if k.startswith("max_von_mises")] if rows else []
     peak, punct, ins = ev.get("peak_force"), ev.get("epidermis_puncture"), ev.get("insertion_force")
+    balanced = ev.get("balanced_insertion_force", ins)  # the insertion force where its row is balanced
     deepest = ev.get("deepest")
     return dict(variant=label, model=scene.skin.model, force_unit="N/mm" if scene.skin.model == "plane-strain" else "N",
                 peak_force=peak.reaction_force_N if peak else "", peak_depth_mm=peak.needle_depth_mm if peak else "",
                 puncture_depth_mm=punct.needle_depth_mm if punct else "", puncture_time_s=punct.time_s if punct else "",
                 insertion_force=ins.reaction_force_N if ins else "",
                 insertion_depth_mm=ins.needle_depth_mm if ins else "",
+                insertion_force_balanced=balanced.reaction_force_N if balanced else "",
                 deepest_mm=deepest.needle_depth_mm if deepest else "", max_von_mises_MPa=max(vm) if vm else "",
                 **_stroke(scene, rows, ev.get("backing_contact")),
                 dofs=result.dofs, steps=result.steps, newton=result.newton, cutbacks=result.cutbacks,

@@ -132,6 +132,9 @@ def _results(folder: Path) -> dict:
                 if e["event"] == "insertion_force":
                     out.update(breakthrough_force_N=float(e["reaction_force_N"]),
                                breakthrough_travel_mm=float(e["needle_travel_mm"]))
+                    out.setdefault("balanced_breakthrough_force_N", out["breakthrough_force_N"])
+                if e["event"] == "balanced_insertion_force":  # the breakthrough's row was inside a snap
+                    out["balanced_breakthrough_force_N"] = float(e["reaction_force_N"])
     return out
 
 

@@ -112,10 +112,13 @@ def test_a_breakthrough_inside_a_snaps_transient_says_so_with_the_balanced_one()
     e = found["insertion_force"]
     assert e.reaction_force_N == 6.1e-3 and "inside a dynamic transient (kinetic energy 5 % of the elastic)" in e.note
     assert "the largest at a balanced state before the puncture 0.0055 N at travel 20.0 um" in e.note
+    b = found["balanced_insertion_force"]
+    assert (b.reaction_force_N, b.needle_travel_mm) == (5.5e-3, 0.02)
     s = summarise(scene, rows, list(found.values()), 1.0, 100, 10, "energy: fine")
     assert e.note in markdown(s) and e.note in log_block(s)
     rows[2]["kinetic_energy_mJ"] = 1e-9  # the same peak at a balanced state
-    assert not {e.name: e for e in events.detect(rows, top)}["insertion_force"].note
+    again = {e.name: e for e in events.detect(rows, top)}
+    assert not again["insertion_force"].note and "balanced_insertion_force" not in again
 
 
 def test_the_margins_leave_out_what_the_backing_carries():
