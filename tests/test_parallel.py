@@ -34,6 +34,9 @@ CASES = {
     "erosion-griffith": ["cohesive.enabled=true", 'cohesive.core_criterion="griffith"',
                          'solver.snap="dynamic-relaxation"', "mesh.size_path_mm=0.01", "solver.dt_max_s=0.02",
                          "solver.dt_initial_s=0.01", "motion.final_depth_mm=0.05"],
+    "erosion-located": ["cohesive.enabled=true", 'solver.analysis="dynamic"', "solver.rho_infinity=0",
+                        'solver.locate_erosion="first"', "mesh.size_path_mm=0.01", "solver.dt_max_s=0.02",
+                        "solver.dt_initial_s=0.01", "motion.final_depth_mm=0.0775"],
     "strip-friction": ['skin.model="plane-strain"', "cohesive.enabled=true", 'cohesive.mechanism="consumed-core"',
                        "cohesive.shear_toughness_J_per_m2=0.5", 'solver.analysis="hybrid"',
                        'solver.snap="dynamic-relaxation"', "mesh.size_path_mm=0.01", "solver.dt_max_s=0.02",
@@ -76,6 +79,9 @@ def test_serial_equals_two_ranks(kind, tmp_path):
         assert serial[-1]["friction_dissipation_mJ"] > 0 and serial[-1]["friction_force_N"] != 0.0
     if kind == "erosion":  # the axisymmetric core eroded, the hole cascading within a step across the ranks
         assert serial[-1]["eroded_energy_mJ"] > 0 and serial[-1]["crack_through_mm"] > 0.02
+    if kind == "erosion-located":  # the step taken again shorter alike on both partitions, landing on the onset
+        assert serial[-1]["eroded_energy_mJ"] > 0
+        assert any(1.0 <= r["core_front_loading"] <= 1.03 and r["eroded_energy_mJ"] == 0.0 for r in serial)
     if kind == "strip-friction":  # the plane-strain strip consumed, the needle sliding on the hole's walls
         assert serial[-1]["eroded_energy_mJ"] > 0 and serial[-1]["friction_dissipation_mJ"] > 0
     if kind == "strip-nonlocal":  # the averaged loading solved across the ranks, the strip eroded alike
