@@ -10,7 +10,7 @@ from .solver import check_petsc_options
 
 def warnings(scene) -> list[str]:
     """What a scene may get wrong without being invalid: a skin domain small for the needle; a sliding side over
-    layers left at the default compressibility."""
+    layers left at the default compressibility; an onset located under generalized-alpha with rho_infinity > 0."""
     from .needle import make_needle
 
     out = []
@@ -32,6 +32,13 @@ def warnings(scene) -> list[str]:
                    "skin can sink by compressing them. Measured: the paper's needle deep in the forearm skin punctured "
                    "at 296 um of travel with the hypodermis at 20 x, at 84 um at 500 x (nu = 0.499); tissue is nearly "
                    "incompressible over an insertion: set skin.layers.N.bulk_modulus_MPa")
+    rho = scene.solver.rho_infinity
+    if scene.solver.locate_erosion != "off" and scene.solver.analysis != "quasi-static" and rho > 0.0:
+        af = rho / (rho + 1.0)
+        out.append(f"solver.locate_erosion = {scene.solver.locate_erosion!r} with solver.rho_infinity = {rho:g}: a "
+                   f"dynamic step's row holds its forces at the alpha-level, {af:.3g} of the step before the state "
+                   "whose criterion the step lands on, so the breakthrough is located to that share of its step; "
+                   "rho_infinity = 0 puts both at the step's end (as the deep demos)")
     return out
 
 

@@ -259,6 +259,18 @@ def test_locating_an_onset_in_the_hybrid_analysis_auto_chooses_is_refused_before
         simulation.run(scene)
 
 
+def test_an_onset_located_at_a_lagging_alpha_level_is_warned_of():
+    """Generalized-alpha with rho_inf > 0 balances the step at its alpha-level, af = rho/(rho + 1) of the step before
+    its end, where the onset's criterion is read: a located breakthrough is then known to that share of its step."""
+    from skinfem.preflight import warnings
+
+    base = {"cohesive": {"enabled": True}, "solver": {"analysis": "dynamic", "locate_erosion": "first"}}
+    lagging = [w for w in warnings(scene_from_dict(base)) if "solver.locate_erosion" in w]
+    assert len(lagging) == 1 and "0.333 of the step" in lagging[0]  # rho_inf = 0.5 by default
+    base["solver"]["rho_infinity"] = 0.0
+    assert not [w for w in warnings(scene_from_dict(base)) if "solver.locate_erosion" in w]
+
+
 def test_corpus_is_large():
     assert len(DICTS) + len(OVERRIDES) + len(FILES) + 2 + len(PREFLIGHT) >= 100
 
