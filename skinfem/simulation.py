@@ -453,7 +453,13 @@ def run_or_stop(scene, out=None, log=None, quiet: bool = False) -> tuple[RunResu
     try:
         return run(scene, out, log=log, quiet=quiet), "completed"
     except RunError as err:
-        return err.result, str(err).split(":")[0]
+        return err.result, stop_status(err)
+
+
+def stop_status(err: RunError) -> str:
+    """Where and why a run stopped, in a line: its message ("run stopped at t = ... (depth ...): why: details;
+    more") up to the details."""
+    return ": ".join(str(err).split(": ")[:2]).split("; ")[0]
 
 
 def energy_balance(rows: list[dict]) -> str:

@@ -8,7 +8,7 @@ import math
 import pytest
 
 from skinfem.scene import load_scene
-from skinfem.simulation import RunError, run
+from skinfem.simulation import RunError, run, stop_status
 
 QUIET = ["output.render=false", "output.xdmf=false", "output.plots=false"]
 
@@ -21,6 +21,7 @@ def run_or_stop(overrides):
     except RunError as err:
         msg = str(err)
         assert msg.startswith("run stopped at t = ") and "depth" in msg, msg
+        assert msg.startswith(stop_status(err)) and stop_status(err).count(": ") == 1  # a study's status: where, why
         return err.result, msg
 
 
@@ -61,6 +62,8 @@ def test_a_pierced_contact_stops_the_run_with_its_reason():
     result, msg = run_or_stop(["contact.penalty_N_per_mm3=10", "motion.final_depth_mm=0.03",
                                "mesh.size_path_mm=0.01", "mesh.size_far_mm=0.1"])
     assert "the needle pierced the contact surface" in msg and "penetration" in msg
+    why = stop_status(RunError(msg, result)).split(": ")[1]  # what a study's table says of the stopped variant
+    assert why.startswith("the needle pierced the contact surface at the node (") and "penetration" not in why
     assert result.rows and result.rows[-1]["max_penetration_mm"] > 0.25 * 0.02
     assert all(r["max_penetration_mm"] <= 0.25 * 0.02 for r in result.rows[:-1])
 
