@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from . import cost
+from . import cost, regime
 from .scene import BULK_TO_SHEAR, SceneError
 from .solver import check_petsc_options
 
@@ -33,7 +33,7 @@ def warnings(scene) -> list[str]:
                    "at 296 um of travel with the hypodermis at 20 x, at 84 um at 500 x (nu = 0.499); tissue is nearly "
                    "incompressible over an insertion: set skin.layers.N.bulk_modulus_MPa")
     rho = scene.solver.rho_infinity
-    if scene.solver.locate_erosion != "off" and scene.solver.analysis != "quasi-static" and rho > 0.0:
+    if scene.solver.locate_erosion != "off" and regime.estimate(scene).analysis == "dynamic" and rho > 0.0:
         af = rho / (rho + 1.0)
         out.append(f"solver.locate_erosion = {scene.solver.locate_erosion!r} with solver.rho_infinity = {rho:g}: a "
                    f"dynamic step's row holds its forces at the alpha-level, {af:.3g} of the step before the state "

@@ -714,6 +714,7 @@ class Scene(_Strict):
     @model_validator(mode="after")
     def _consistent(self) -> "Scene":
         from . import physics  # the cohesive laws the scene implies must be buildable (checked before meshing)
+        from . import regime  # the analysis 'auto' chooses (a located onset needs one that erodes between steps)
 
         skin, needle, mesh, motion = self.skin, self.needle, self.mesh, self.motion
         depth = skin.depth_mm
@@ -827,9 +828,11 @@ class Scene(_Strict):
             if self.cohesive.core_criterion == "griffith":
                 raise ValueError(f"solver.locate_erosion = {locate!r} acts with cohesive.core_criterion 'local' or "
                                  "'nonlocal', not 'griffith' (whose trial erosions are decided within a step)")
-            if self.solver.analysis == "hybrid":
+            if regime.estimate(self).analysis == "hybrid":  # requested, or what 'auto' chooses here
+                chose = "" if self.solver.analysis == "hybrid" else "solver.analysis = 'auto' chose 'hybrid', "
                 raise ValueError(f"solver.locate_erosion = {locate!r} acts with solver.analysis 'quasi-static' or "
-                                 "'dynamic' (or 'auto' choosing one), not 'hybrid' (which erodes within a step)")
+                                 f"'dynamic', not 'hybrid' ({chose}which erodes within a step): set "
+                                 "solver.analysis = 'dynamic' or 'quasi-static', or locate_erosion = 'off'")
         if 0 < self.solver.stall_iterations >= self.solver.max_iterations:
             raise ValueError(f"solver.stall_iterations = {self.solver.stall_iterations} must be < "
                              f"solver.max_iterations = {self.solver.max_iterations} to act (0: off)")

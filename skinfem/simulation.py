@@ -37,7 +37,6 @@ from .progress import Progress
 from .quantities import (ENERGY_TERMS, Clock, CrackExtent, Distortion, Effort, EnergyAudit, Kinematics, NeedleForces,
                          NeedleTravel, Registry, Step, Stresses, TipPosition)
 from .quasistatic import QuasiStatic
-from .scene import SceneError
 from .stepping import Stepper, SteppingError, TimeControl
 
 
@@ -192,10 +191,6 @@ def run(scene, out: str | Path | None = None, comm: MPI.Comm = MPI.COMM_WORLD, l
     say = log or (lambda msg: print(msg, flush=True) if comm.rank == 0 else None)
     out = Path(out) if out is not None else None
     regime = regimes.estimate(scene)
-    if scene.solver.locate_erosion != "off" and regime.analysis == "hybrid":
-        raise SceneError(f"solver.locate_erosion = {scene.solver.locate_erosion!r}: solver.analysis = 'auto' chose "
-                         "'hybrid', which erodes within a step; set solver.analysis = 'dynamic' or 'quasi-static', "
-                         "or locate_erosion = 'off'")
     if resume and out is None:
         raise ValueError("resume needs the output folder of the run")
     if out is not None and not resume:

@@ -249,14 +249,13 @@ def test_forced_cost_passes_and_good_options_pass():
 
 
 def test_locating_an_onset_in_the_hybrid_analysis_auto_chooses_is_refused_before_meshing(monkeypatch):
-    """'auto' is resolved when a run starts: a slow needle into a skin that breaks takes the hybrid analysis, which
-    erodes within a step, so an onset to locate is refused there, before the mesh (which would fail this test)."""
+    """'auto' chooses the hybrid analysis for a slow needle into a skin that breaks, which erodes within a step, so
+    an onset to locate is refused with the scene, before the mesh (which would fail this test)."""
     from skinfem import simulation
 
-    scene = scene_from_dict({"cohesive": {"enabled": True}, "solver": {"locate_erosion": "first"}})
     monkeypatch.setattr(simulation.meshing, "build", lambda *a: pytest.fail("meshed"))
     with pytest.raises(SceneError, match="solver.analysis = 'auto' chose 'hybrid'"):
-        simulation.run(scene)
+        simulation.run(scene_from_dict({"cohesive": {"enabled": True}, "solver": {"locate_erosion": "first"}}))
 
 
 def test_an_onset_located_at_a_lagging_alpha_level_is_warned_of():
