@@ -641,6 +641,11 @@ class Solver(_Strict):
     """A failed step retries at once with the step that crossed the last snap, instead of halving down to it."""
     max_iterations: int = Field(default=25, ge=2, le=500)
     """Newton iterations per solve."""
+    line_search: Literal["backtracking", "secant", "full-or-secant"] = "backtracking"
+    """Newton's line search: 'backtracking' (PETSc's bt), 'secant' (PETSc's l2: three residuals an iteration; finds
+    the step where a stiffening skin makes the full step overshoot and backtracking creep) or 'full-or-secant' (the
+    full step where it passes Armijo's test, at one residual, else the secant's: skinfem.line_search). A line search
+    type named in petsc_options is refused beside a line_search other than 'backtracking'."""
     locate_erosion: Literal["off", "first", "every"] = "off"
     """Land a consumed core's onset of erosion at a step's end: 'first' (the breakthrough), 'every' (each front's),
     'off' (the onset falls within the step that passes it, the breakthrough then known to a step's travel). A step
@@ -833,6 +838,11 @@ class Scene(_Strict):
                 raise ValueError(f"solver.locate_erosion = {locate!r} acts with solver.analysis 'quasi-static' or "
                                  f"'dynamic', not 'hybrid' ({chose}which erodes within a step): set "
                                  "solver.analysis = 'dynamic' or 'quasi-static', or locate_erosion = 'off'")
+        named = self.solver.petsc_options.get("snes_linesearch_type")
+        if named is not None and self.solver.line_search != "backtracking":
+            raise ValueError(f"solver.line_search = {self.solver.line_search!r} and solver.petsc_options."
+                             f"snes_linesearch_type = {named!r} both name the line search: keep one "
+                             "(line_search 'backtracking', 'secant' or 'full-or-secant')")
         if 0 < self.solver.stall_iterations >= self.solver.max_iterations:
             raise ValueError(f"solver.stall_iterations = {self.solver.stall_iterations} must be < "
                              f"solver.max_iterations = {self.solver.max_iterations} to act (0: off)")

@@ -142,7 +142,7 @@ def _steppers(scene, problem, analysis: str, linear_solver: linear.LinearSolver,
               refactor_krylov=sv.refactor_krylov if linear_solver.reuse else None,
               matrix_type=linear_solver.matrix_type,
               factor_type=linear_solver.factor_type, stall_iterations=sv.stall_iterations,
-              work=problem.work, history=problem.update_history)
+              line_search=sv.line_search, work=problem.work, history=problem.update_history)
     if analysis in ("quasi-static", "hybrid"):
         static = QuasiStatic(problem.u, problem.energy, problem.bcs, problem.set_time, load=motion.travel, **kw)
         if analysis == "quasi-static":

@@ -18,6 +18,7 @@ from petsc4py import PETSc
 
 from .assembly import assemble_matrix, assemble_vector, compile_form, insert_structure
 from .compat import petsc_option_used, snes_set_function_domain_error, snes_set_lag_preconditioner
+from .line_search import FullOrSecant
 
 _REASONS = {v: k for k, v in vars(PETSc.SNES.ConvergedReason).items() if isinstance(v, int)}
 _KSP_REASONS = {v: k for k, v in vars(PETSc.KSP.ConvergedReason).items() if isinstance(v, int)}
@@ -43,6 +44,9 @@ DEFAULT_OPTIONS = {
     "pc_type": "cholesky",  # the Jacobian is the Hessian of an energy: symmetric
     "pc_factor_mat_solver_type": "mumps",
 }
+#: The scene's line searches (solver.line_search) -> PETSc's line search type; "full-or-secant" is PETSc's basic
+#: search run after :class:`skinfem.line_search.FullOrSecant` has chosen the step.
+LINE_SEARCHES = {"backtracking": "bt", "secant": "l2", "full-or-secant": "basic"}
 #: With a reused factorisation: GMRES preconditioned (on the right, so that its tolerance is on the true residual)
 #: by the last factorisation; an unconverged linear solve does not end the Newton solve, it forces a new one.
 REUSE_OPTIONS = {
@@ -149,14 +153,15 @@ class NonlinearSolver:
     def __init__(self, F, J, u: dolfinx.fem.Function, bcs, options: dict | None = None,
                  rtol: float = 1e-9, atol: float = 1e-10, max_it: int = 25, prefix: str | None = None,
                  form_options: dict | None = None, refactor_krylov: int | None = None, matrix_type: str = "aij",
-                 factor_type: str = "", stall_iterations: int = 0):
+                 factor_type: str = "", stall_iterations: int = 0, line_search: str | None = None):
         """``refactor_krylov``: None factorises every Jacobian (a direct solve); a number keeps the last
         factorisation as GMRES's preconditioner until a linear solve needs more Krylov iterations than that (or
         fails, or a Newton solve fails), and factorises the next Jacobian then. ``matrix_type``: PETSc's storage
         of the Jacobian ('aij' or 'baij'); ``factor_type``: that of a copy of it, ``P``, that the factorisation
         reads ('sbaij': the upper triangle of blocks, or 'aij'; '': none, ``P`` is the Jacobian; :mod:`skinfem.linear`).
         ``stall_iterations``: a solve whose residual norm has not halved over that many iterations is given up as
-        failed (0: only the budget ``max_it`` ends one)."""
+        failed (0: only the budget ``max_it`` ends one). ``line_search``: a key of :data:`LINE_SEARCHES` (None:
+        the options', backtracking by default); PETSc options naming a line search type win."""
         fo = form_options or {}
         self.refactor_krylov = refactor_krylov
         self._refactor = False  # the next Jacobian is factorised
@@ -178,7 +183,8 @@ class NonlinearSolver:
         self.snes.setOptionsPrefix(self.prefix)
         opts = PETSc.Options()
         merged = {**DEFAULT_OPTIONS, **(reuse_options(options or {}) if refactor_krylov is not None else {}),
-                  "snes_rtol": rtol, "snes_atol": atol, "snes_stol": 0.0, "snes_max_it": max_it, **(options or {})}
+                  "snes_rtol": rtol, "snes_atol": atol, "snes_stol": 0.0, "snes_max_it": max_it,
+                  **({"snes_linesearch_type": LINE_SEARCHES[line_search]} if line_search else {}), **(options or {})}
         for k, v in merged.items():
             opts[self.prefix + k] = v
         if merged.get("pc_type") == "gamg":
@@ -188,6 +194,10 @@ class NonlinearSolver:
         self._stalled = False
         if stall_iterations:
             self.snes.setConvergenceTest(self._converged)
+        self.search: FullOrSecant | None = None
+        if line_search == "full-or-secant" and merged["snes_linesearch_type"] == "basic":
+            self.search = FullOrSecant(lambda x, b: self.assemble_residual(x, b), self.x, self.b, comm)
+            self.snes.setLineSearchPreCheck(self._precheck)
         self.snes.setFunction(self._residual, self.b)
         self.snes.setJacobian(self._jacobian, self.A, self.P)
         self.snes.setFromOptions()
@@ -202,7 +212,19 @@ class NonlinearSolver:
     # lost): the callbacks catch it. An arithmetic error (a pointwise law dividing by a crushed cell's stretch) is
     # a state outside the residual's domain, like a NaN: SNES backs off. Any other is a fault; the solve is stopped
     # by a domain error and the exception raised again, unchanged, once SNES has returned.
+    def _precheck(self, x, y):
+        search = self.search  # set: the pre-check is installed with it
+        assert search is not None
+        try:
+            return search.precheck(x, y, self.snes.getFunction()[0])
+        except Exception as err:  # noqa: BLE001  (raised again by _solve; the step is left as it is)
+            self._fault = self._fault or err
+            search.forget()
+            return False
+
     def _residual(self, snes, x, b):
+        if self.search is not None and self.search.kept(x, b):  # the pre-check's accepted full step
+            return
         try:
             bad = self.assemble_residual(x, b)
         except ArithmeticError:
@@ -315,6 +337,8 @@ class NonlinearSolver:
         self.u.x.petsc_vec.copy(self.x)
         self._fault = None
         self._stalled = False
+        if self.search is not None:
+            self.search.forget()
         self.snes.solve(None, self.x)
         fault, self._fault = self._fault, None
         if fault is not None and not isinstance(fault, ArithmeticError):
@@ -373,6 +397,8 @@ class NonlinearSolver:
     def destroy(self) -> None:
         for obj in (self.snes, self.A, self.b, self.x) + ((self.P,) if self.factor_type else ()):
             obj.destroy()
+        if self.search is not None:
+            self.search.destroy()
 
 
 def _factorised_by_mumps(pc: PETSc.PC) -> bool:

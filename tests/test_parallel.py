@@ -2,7 +2,8 @@
 cohesive crack too (damage starts at about 28 um of travel in the plane-strain case), with the axisymmetric core
 eroding (the hole runs through the ranks' ghost cells; by the local criterion and by Griffith's, whose trial erosions
 are kept or undone alike on both partitions), with the plane-strain strip consumed under friction (the contact by
-augmented Lagrangian: its multiplier on the ranks' ghost nodes) and by the nonlocal criterion (its averaged loading
+augmented Lagrangian: its multiplier on the ranks' ghost nodes; Newton's full-or-secant line search, whose kept
+trial residual is agreed on by every rank) and by the nonlocal criterion (its averaged loading
 solved across the ranks), and for an impact into viscoelastic skin (the
 needle's own dynamics and the quadrature-point internal variables), and with Coulomb friction on the needle."""
 
@@ -41,7 +42,7 @@ CASES = {
                        "cohesive.shear_toughness_J_per_m2=0.5", 'solver.analysis="hybrid"',
                        'solver.snap="dynamic-relaxation"', "mesh.size_path_mm=0.01", "solver.dt_max_s=0.02",
                        "solver.dt_initial_s=0.01", "motion.final_depth_mm=0.05", "contact.friction_coefficient=0.3",
-                       'contact.enforcement="augmented-lagrangian"'],
+                       'contact.enforcement="augmented-lagrangian"', 'solver.line_search="full-or-secant"'],
     "strip-nonlocal": ['skin.model="plane-strain"', "cohesive.enabled=true", 'cohesive.mechanism="consumed-core"',
                        'cohesive.core_criterion="nonlocal"', "cohesive.shear_toughness_J_per_m2=0.5",
                        'solver.analysis="hybrid"', 'solver.snap="dynamic-relaxation"', "mesh.size_path_mm=0.01",
