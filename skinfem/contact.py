@@ -21,6 +21,7 @@ from typing import Any
 import dolfinx
 import numpy as np
 import ufl
+from mpi4py import MPI
 
 from .needle import needle_coordinates, signed_distance
 
@@ -121,13 +122,24 @@ class ContactMultiplier:
         self.passes = 0
 
     def augment(self, w) -> bool:
-        """Within a step: an Uzawa pass in force at once when the trial state w leaves a node more than the
-        tolerance inside the needle (at most PASSES a step); whether one was made."""
-        if self.passes >= PASSES or self.penetration(w) <= self.tolerance:
+        """Within a step: an Uzawa pass in force at once when the trial state w leaves a node the contact acts on
+        more than the tolerance inside the needle (at most PASSES a step); whether one was made."""
+        if self.passes >= PASSES or self._deepest_acted_on(w) <= self.tolerance:
             return False
         self.field.x.array[:] = self._uzawa(w)
         self.passes += 1
         return True
+
+    def _deepest_acted_on(self, w) -> float:
+        """The largest penetration (mm) over all ranks of the nodes a pass can move: with a consumed core, those the
+        contact acts on. A node of a living cell inside the needle but away from the hole (a folded cell lets one
+        in) holds no multiplier, so no pass changes it; counting it spent every pass of every step on it."""
+        gaps, surface = self.gaps(w)
+        if surface is None:
+            return self.penetration(w)
+        g = gaps[surface]
+        local = float(-g.min()) if g.size else 0.0
+        return max(0.0, self.field.function_space.mesh.comm.allreduce(local, op=MPI.MAX))
 
     def start_step(self) -> None:
         """Put the last update in force (called before the needle moves)."""

@@ -51,7 +51,7 @@ def test_the_multiplier_gathers_only_where_the_contact_acts():
     """With a consumed core, a node inside the living body that is pushed into the needle (as a folded cell lets one)
     gathers no multiplier: no pressure reaches it, and what it gathered would act at once when a cell beside it goes
     (trial N's runaway). A node on the contact's surface, pushed in as far, does; once the cells above the inner node
-    go, it is on the hole's floor and gathers too."""
+    go, it is on the hole's floor and gathers too. A pass within a step starts only for a node the contact acts on."""
     import dolfinx
     from mpi4py import MPI
 
@@ -71,6 +71,16 @@ def test_the_multiplier_gathers_only_where_the_contact_acts():
     m.update(u)
     lam = m.state()["lambda"].x.array
     assert lam[surface] == pytest.approx(m.penalty * 0.001, rel=1e-6) and lam[inner] == 0.0
+    # nor does a pass within a step start for it: the inner node alone 1 um in (past the tolerance) makes none, as
+    # no pass can move it (every step of the 8 um deep demo spent all its passes on such a node, 2026-12-25); the
+    # surface node as far in makes one
+    inner_only = dolfinx.fem.Function(problem.V)
+    inner_only.x.array.reshape(-1, 2)[inner, 1] = -X[inner, 1] + 0.001
+    assert m.tolerance < 0.001 and problem.nodes.penetration(inner_only) == pytest.approx(0.001, rel=1e-6)
+    m.save()
+    assert not m.augment(inner_only) and m.passes == 0
+    assert m.augment(u) and m.passes == 1
+    m.restore()
     e = problem.erosion
     above = e.core[(e._bottom[e.core] <= -X[inner, 1] + 1e-9)]  # the core's cells above the inner node
     e._set_alive(above, 0.0)
