@@ -133,7 +133,7 @@ class ContactMultiplier:
     def _deepest_acted_on(self, w) -> float:
         """The largest penetration (mm) over all ranks of the nodes a pass can move: with a consumed core, those the
         contact acts on. A node of a living cell inside the needle but away from the hole (a folded cell lets one
-        in) holds no multiplier, so no pass changes it; counting it spent every pass of every step on it."""
+        in) holds no multiplier, so no pass changes it: counting it would spend a step's every pass for nothing."""
         gaps, surface = self.gaps(w)
         if surface is None:
             return self.penetration(w)
