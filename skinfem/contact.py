@@ -97,11 +97,10 @@ class ContactMultiplier:
         self._saved: tuple[np.ndarray, np.ndarray | None] = (self.field.x.array.copy(), None)
         self._next: np.ndarray | None = None  # the update of the last accepted state, in force from the next step
 
-    def _uzawa(self, w) -> np.ndarray:
-        """lambda <- <lambda - k g>_+ at every local node (ghosts included) displaced by w; 0 at the nodes the
-        contact cannot act on (those only eroded cells hold, and those inside a living body: a multiplier gathered
+    def _uzawa(self, gaps: np.ndarray, surface: np.ndarray | None) -> np.ndarray:
+        """lambda <- <lambda - k g>_+ at every local node (ghosts included) from its gap (``gaps(w)``); 0 at the nodes
+        the contact cannot act on (those only eroded cells hold, and those inside a living body: a multiplier gathered
         there, where no pressure pushes the node out, would act at once when a cell beside it goes)."""
-        gaps, surface = self.gaps(w)
         lam = np.maximum(self.field.x.array - self.penalty * gaps, 0.0)
         if surface is not None:
             lam[~surface] = 0.0
@@ -110,7 +109,7 @@ class ContactMultiplier:
     def update(self, w) -> None:
         """Uzawa's step at the accepted state w; the new lambda acts from the next step (:meth:`start_step`): the
         accepted state's pressure and force stay those it was solved with."""
-        self._next = self._uzawa(w)
+        self._next = self._uzawa(*self.gaps(w))
 
     def save(self) -> None:
         self._saved = (self.field.x.array.copy(), None if self._next is None else self._next.copy())
@@ -124,17 +123,19 @@ class ContactMultiplier:
     def augment(self, w) -> bool:
         """Within a step: an Uzawa pass in force at once when the trial state w leaves a node the contact acts on
         more than the tolerance inside the needle (at most PASSES a step); whether one was made."""
-        if self.passes >= PASSES or self._deepest_acted_on(w) <= self.tolerance:
+        if self.passes >= PASSES:
             return False
-        self.field.x.array[:] = self._uzawa(w)
+        gaps, surface = self.gaps(w)
+        if self._deepest_acted_on(w, gaps, surface) <= self.tolerance:
+            return False
+        self.field.x.array[:] = self._uzawa(gaps, surface)
         self.passes += 1
         return True
 
-    def _deepest_acted_on(self, w) -> float:
+    def _deepest_acted_on(self, w, gaps: np.ndarray, surface: np.ndarray | None) -> float:
         """The largest penetration (mm) over all ranks of the nodes a pass can move: with a consumed core, those the
         contact acts on. A node of a living cell inside the needle but away from the hole (a folded cell lets one
         in) holds no multiplier, so no pass changes it: counting it would spend a step's every pass for nothing."""
-        gaps, surface = self.gaps(w)
         if surface is None:
             return self.penetration(w)
         g = gaps[surface]
