@@ -20,8 +20,10 @@ from skinfem import ogden
 from skinfem.solver import NonlinearSolver, SolverError
 
 
-def _block(initial):
-    msh = dolfinx.mesh.create_unit_square(MPI.COMM_WORLD, 2, 2)
+def _block(initial, n: int = 2, pulled: float | None = None):
+    """A unit square of n x n cells of Ogden skin (mu 1 MPa, alpha 2, kappa 20 MPa) held at x = 0, from the state
+    ``initial``; with ``pulled``, its side x = 1 moved by that much (mm) along x."""
+    msh = dolfinx.mesh.create_unit_square(MPI.COMM_WORLD, n, n)
     V = dolfinx.fem.functionspace(msh, ("Lagrange", 1, (2,)))
     u = dolfinx.fem.Function(V)
     u.interpolate(initial)
@@ -32,9 +34,14 @@ def _block(initial):
     v, du = ufl.TestFunction(V), ufl.TrialFunction(V)
     R = ufl.derivative(E, u, v)
     fdim = msh.topology.dim - 1
-    left = dolfinx.mesh.locate_entities_boundary(msh, fdim, lambda x: np.isclose(x[0], 0.0))
-    bc = dolfinx.fem.dirichletbc(np.zeros(2), dolfinx.fem.locate_dofs_topological(V, fdim, left), V)
-    return u, R, ufl.derivative(R, u, du), [bc]
+    side = lambda x0: dolfinx.fem.locate_dofs_topological(  # noqa: E731
+        V, fdim, dolfinx.mesh.locate_entities_boundary(msh, fdim, lambda x: np.isclose(x[0], x0)))
+    bcs = [dolfinx.fem.dirichletbc(np.zeros(2), side(0.0), V)]
+    if pulled is not None:
+        moved = dolfinx.fem.Function(V)
+        moved.interpolate(lambda x: np.vstack([pulled + 0.0 * x[0], 0.0 * x[1]]))
+        bcs.append(dolfinx.fem.dirichletbc(moved, side(1.0)))
+    return u, R, ufl.derivative(R, u, du), bcs
 
 
 def test_options_are_private_and_removed():
@@ -228,26 +235,6 @@ def test_a_failed_factorisation_is_named_with_mumps_own_code(analysis, tmp_path)
     assert "needle_travel_mm" in (reader.fieldnames or []) and rows == []
 
 
-def _stretched(alpha: float, stretch: float):
-    """A unit square of Ogden skin (mu 1 MPa, the given alpha, kappa 20 MPa) held at x = 0 and moved by ``stretch``
-    (mm) at x = 1, Newton starting from the undeformed state with the Dirichlet values put in (a large first step)."""
-    msh = dolfinx.mesh.create_unit_square(MPI.COMM_WORLD, 4, 4)
-    V = dolfinx.fem.functionspace(msh, ("Lagrange", 1, (2,)))
-    u = dolfinx.fem.Function(V)
-    g = ufl.grad(u)
-    F = ufl.as_tensor([[1 + g[0, 0], g[0, 1], 0], [g[1, 0], 1 + g[1, 1], 0], [0, 0, 1]])
-    Wi, U = ogden.split_energy(F, [1.0], [alpha], 20.0)
-    v, du = ufl.TestFunction(V), ufl.TrialFunction(V)
-    R = ufl.derivative((Wi + U) * ufl.dx, u, v)
-    fdim = msh.topology.dim - 1
-    moved = dolfinx.fem.Function(V)
-    moved.interpolate(lambda x: np.vstack([stretch + 0.0 * x[0], 0.0 * x[1]]))
-    side = lambda x0: dolfinx.fem.locate_dofs_topological(  # noqa: E731
-        V, fdim, dolfinx.mesh.locate_entities_boundary(msh, fdim, lambda x: np.isclose(x[0], x0)))
-    bcs = [dolfinx.fem.dirichletbc(np.zeros(2), side(0.0), V), dolfinx.fem.dirichletbc(moved, side(1.0))]
-    return u, R, ufl.derivative(R, u, du), bcs
-
-
 def test_full_or_secant_takes_a_full_step_at_one_residual_and_the_secant_where_it_overshoots():
     """``line_search = 'full-or-secant'`` on a block stretched by 30 % in one Newton solve: the full Newton step
     alone (PETSc's basic search) leaves the residual's domain and fails; PETSc's secant search (l2) converges at
@@ -255,7 +242,7 @@ def test_full_or_secant_takes_a_full_step_at_one_residual_and_the_secant_where_i
     where Armijo's test passes (its residual evaluated once, handed to SNES as the new iterate's) and the secant's
     fitted step where it does not, so its residual count is exactly 1 + full + 3 fitted + 2 halved."""
     def solve(**kw):
-        u, R, J, bcs = _stretched(2.0, 0.3)
+        u, R, J, bcs = _block(lambda x: np.zeros((2, x.shape[1])), n=4, pulled=0.3)
         s = NonlinearSolver(R, J, u, bcs, rtol=1e-10, atol=1e-12, max_it=60, **kw)
         count, base = [0], s.assemble_residual
 
