@@ -40,6 +40,15 @@ class Kinematics:
                               [g[1, 0], 1.0 + g[1, 1], 0.0],
                               [0.0, 0.0, hoop]])
 
+    def small_strain(self, u) -> ufl.core.expr.Expr:
+        """3x3 small strain sym(F - I) of the displacement (or velocity) ``u``, written linearly in ``u`` (a form
+        with a test or trial function in it then has one arity): the hoop strain u_r / r in axisymmetry."""
+        g = ufl.grad(u)
+        if self.kind == "3d":
+            return ufl.sym(g)
+        hoop = u[0] / self.X[0] if self.kind == "axisymmetric" else 0.0
+        return ufl.sym(ufl.as_tensor([[g[0, 0], g[0, 1], 0.0], [g[1, 0], g[1, 1], 0.0], [0.0, 0.0, hoop]]))
+
     def weight(self) -> ufl.core.expr.Expr | float:
         """Volume/area element factor: 2 pi r in axisymmetry, the thickness in plane strain, 1 in 3D."""
         if self.kind == "axisymmetric":

@@ -290,11 +290,10 @@ class Problem:
             return None
         form = aM * self.mass(v, dv) if aM > 0.0 else 0
         if bK > 0.0:
-            I = ufl.Identity(3)
-            eps = lambda z: ufl.sym(self.kin.F(z) - I)  # noqa: E731  (3x3, with the hoop strain in axisymmetry)
-            e = eps(v)
-            sigma = 2.0 * self.shear_modulus * ufl.dev(e) + self.bulk_modulus * ufl.tr(e) * I
-            form += bK * ufl.inner(sigma, eps(dv)) * self.w * self.dx(metadata={"quadrature_degree": self.q_vol})
+            e = self.kin.small_strain(v)
+            sigma = 2.0 * self.shear_modulus * ufl.dev(e) + self.bulk_modulus * ufl.tr(e) * ufl.Identity(3)
+            form += bK * ufl.inner(sigma, self.kin.small_strain(dv)) * self.w * self.dx(
+                metadata={"quadrature_degree": self.q_vol})
         return form
 
     def momentum_form(self, v):

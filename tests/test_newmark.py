@@ -22,7 +22,8 @@ MU, ALPHA, KAPPA, RHO = 0.0226, 3.2876, 20 * 0.0226, 1.1e-9  # the paper's dermi
 L, W = 1.0, 0.125  # column height and width (mm)
 
 
-def column(scheme: str, rho_inf: float, periods: float, steps_per_period: int, damping_per_s: float = 0.0):
+def column(scheme: str, rho_inf: float, periods: float, steps_per_period: int, damping_per_s: float = 0.0,
+           stiffness_damping_s: float = 0.0):
     msh = dolfinx.mesh.create_rectangle(MPI.COMM_SELF, [[0, 0], [W, L]], [1, 16], dolfinx.mesh.CellType.triangle)
     V = dolfinx.fem.functionspace(msh, ("Lagrange", 2, (2,)))
     u = dolfinx.fem.Function(V)
@@ -41,8 +42,14 @@ def column(scheme: str, rho_inf: float, periods: float, steps_per_period: int, d
     bcs = [dolfinx.fem.dirichletbc(np.zeros(2), dolfinx.fem.locate_dofs_topological(V, fdim, bottom), V),
            dolfinx.fem.dirichletbc(0.0, dolfinx.fem.locate_dofs_topological(V.sub(0), fdim, sides), V.sub(0))]
     amp = 1e-4 * L
-    damping = (lambda v, dv: damping_per_s * mass(v, dv)) if damping_per_s else None
-    stepper = GeneralizedAlpha(u, energy, mass, bcs, lambda t: None, scheme=scheme, rho_inf=rho_inf, damping=damping)
+
+    def damping(v, dv):  # Rayleigh: a M + b K0, K0 the small-strain stiffness (as skinfem.problem's)
+        e = kin.small_strain(v)
+        sigma = 2 * MU * ufl.dev(e) + KAPPA * ufl.tr(e) * ufl.Identity(3)
+        stiffness = ufl.inner(sigma, kin.small_strain(dv)) * ufl.dx(metadata={"quadrature_degree": 4})
+        return damping_per_s * mass(v, dv) + stiffness_damping_s * stiffness
+    stepper = GeneralizedAlpha(u, energy, mass, bcs, lambda t: None, scheme=scheme, rho_inf=rho_inf,
+                               damping=damping if damping_per_s or stiffness_damping_s else None)
     stepper.u_n.interpolate(lambda x: np.vstack([0 * x[0], amp * np.sin(0.5 * math.pi * x[1] / L)]))
     u.x.array[:] = stepper.u_n.x.array
     stepper.initialize_acceleration()
@@ -100,3 +107,17 @@ def test_rayleigh_mass_damping_decay_and_balance():
     remaining, dissipated = column.mechanical
     assert remaining == pytest.approx(math.exp(-a * 10 * T), rel=0.02)
     assert dissipated > 0.5
+
+
+def test_rayleigh_stiffness_damping_decay_and_balance():
+    """Stiffness-proportional damping C = b K0 (K0 the small-strain stiffness, written linearly in the velocity by
+    Kinematics.small_strain): a mode of frequency w is damped at the ratio b w / 2, so the first mode's energy decays
+    as exp(-b w^2 t) (light damping), and the dissipation closes the balance (Newmark, 0.1 %)."""
+    T = 4 * L / math.sqrt((KAPPA + 4 * MU / 3) / RHO)
+    w = 2 * math.pi / T
+    b = 0.05 / (w**2 * T)  # 5 % of the energy per period
+    _, _, balance = column("newmark", 1.0, periods=10, steps_per_period=40, stiffness_damping_s=b)
+    assert np.abs(balance).max() < 1e-3
+    remaining, dissipated = column.mechanical
+    assert remaining == pytest.approx(math.exp(-b * w**2 * 10 * T), rel=0.02)
+    assert dissipated > 0.3
