@@ -9,8 +9,9 @@
 # when does the tip reach the dermis, is the dermis cut, what force does the applicator need over the stroke, and
 # how much of it is friction?
 #
-# Units: mm, N, MPa, s. The full run takes 40-50 minutes on one core (42 and 52 min measured beside other runs; its
-# numbers in `docs/findings/deep.md`, trial L): the skin meets the backing at about 634 um of travel. A run that stops
+# Units: mm, N, MPa, s. The full run takes about half an hour on one core (36 min measured beside three to five
+# other runs, 2026-12-25; its numbers in `docs/findings/deep.md`): the skin meets the backing at about 635 um of
+# travel. With `mesh={"size_path_mm": 0.016}` below, about 4 minutes, the backing within 0.4 %. A run that stops
 # early says where and why, and what it measured is read below all the same. `SKINFEM_QUICK=1`: the first 30 um, a
 # check of the pipeline in seconds.
 
@@ -39,7 +40,8 @@ show([(layer.name, layer.thickness_mm) for layer in scene.skin.layers])
 
 # %% [markdown]
 # ## Run
-# Every eroded row of the core is a snap that the damped dynamics crosses; the run checkpoints every two minutes
+# Every eroded row of the core is a snap that the damped dynamics crosses (the scene's stiffness-proportional
+# damping overdamps the snap's fast ringing at the cells beside the needle); the run checkpoints every two minutes
 # (`skinfem run demos/deep_insertion.toml --out DIR --resume` continues a stopped one).
 
 # %%

@@ -24,13 +24,14 @@ def test_axisymmetric_and_quarter_agree():
 
 
 @pytest.mark.parametrize("speed, rho_inf, stiffness_damping_s", [(0.36, 0.5, 0.0), (0.01, 0.5, 0.0), (0.01, 0.0, 0.0),
-                                                                (0.36, 0.5, 1e-6)])
+                                                                (0.36, 0.5, 1e-4)])
 def test_dynamic_matches_quasi_static_at_slow_speed(speed, rho_inf, stiffness_damping_s):
     """At 0.36 and 0.01 mm/s inertia is negligible (loading time 0.1 s vs the skin's 6e-4 s lowest period): the
     generalized-alpha run's force (at the alpha-level depth) equals the quasi-static force there within 1 %, also
     with the most dissipative rho_inf = 0. The automatic choice is quasi-static. Stiffness-proportional Rayleigh
-    damping of b = 1e-6 s (a viscous stress b x the elastic one's rate: about 1e-5 of it under a tip of 20 um at
-    0.36 mm/s) changes nothing measurable either, and its dissipation is positive and below 1e-3 of the work."""
+    damping of b = 1e-4 s, the deep demos' (a viscous stress b x the rate of the elastic one: about 2e-3 of it under a
+    tip of 20 um at 0.36 mm/s), keeps the force within the same 1 %, and its dissipation is positive and below 1 % of
+    the work."""
     import numpy as np
 
     base = ["motion.final_depth_mm=0.02", "output.render=false", "output.xdmf=false", "output.plots=false",
@@ -42,7 +43,7 @@ def test_dynamic_matches_quasi_static_at_slow_speed(speed, rho_inf, stiffness_da
                                        f"solver.rayleigh_stiffness_s={stiffness_damping_s}"]),
               None, log=lambda m: None).rows
     damped = dyn[-1]["damping_dissipation_mJ"]
-    assert (0.0 < damped < 1e-3 * dyn[-1]["external_work_mJ"]) if stiffness_damping_s else damped == 0.0
+    assert (0.0 < damped < 1e-2 * dyn[-1]["external_work_mJ"]) if stiffness_damping_s else damped == 0.0
     d_qs = np.array([0.0] + [r["needle_depth_mm"] for r in qs])
     f_qs = np.array([0.0] + [r["reaction_force_N"] for r in qs])
     checked = 0
