@@ -58,6 +58,12 @@ def isochoric_pk2(F, law: IsochoricLaw):
     return ufl.inv(Fv) * ufl.diff(law.energy(Fv), Fv)
 
 
+def small_strain_stress(e, mu, kappa):
+    """The isotropic small-strain stress 2 mu dev(e) + kappa tr(e) I (MPa) of a 3x3 strain e: the stress of every
+    law at small strain, mu its initial shear modulus and kappa the bulk modulus (MPa)."""
+    return 2.0 * mu * ufl.dev(e) + kappa * ufl.tr(e) * ufl.Identity(3)
+
+
 def cauchy_stress(F, law: IsochoricLaw, kappa):
     """Cauchy stress (MPa) of the law with bulk modulus kappa: sigma = (1/J) dW/dF F^T."""
     Fv = ufl.variable(F)

@@ -20,7 +20,7 @@ from .erosion import CoreErosion
 from .friction import CoulombFriction
 from .kinematics import Kinematics
 from .material_points import MaterialPoints
-from .materials import cauchy_stress, isochoric_pk2, law_of
+from .materials import cauchy_stress, isochoric_pk2, law_of, small_strain_stress
 from .mesh import FACETS, Model, layer_tag
 from .needle import SymbolicNeedle, make_needle
 from .probes import NodeProbe
@@ -290,8 +290,7 @@ class Problem:
             return None
         form = aM * self.mass(v, dv) if aM > 0.0 else 0
         if bK > 0.0:
-            e = self.kin.small_strain(v)
-            sigma = 2.0 * self.shear_modulus * ufl.dev(e) + self.bulk_modulus * ufl.tr(e) * ufl.Identity(3)
+            sigma = small_strain_stress(self.kin.small_strain(v), self.shear_modulus, self.bulk_modulus)
             form += bK * ufl.inner(sigma, self.kin.small_strain(dv)) * self.w * self.dx(
                 metadata={"quadrature_degree": self.q_vol})
         return form

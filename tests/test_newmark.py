@@ -15,6 +15,7 @@ from mpi4py import MPI
 
 from skinfem import ogden
 from skinfem.kinematics import Kinematics
+from skinfem.materials import small_strain_stress
 from skinfem.newmark import GeneralizedAlpha, parameters
 from skinfem.stepping import TimeControl
 
@@ -43,9 +44,8 @@ def column(scheme: str, rho_inf: float, periods: float, steps_per_period: int, d
            dolfinx.fem.dirichletbc(0.0, dolfinx.fem.locate_dofs_topological(V.sub(0), fdim, sides), V.sub(0))]
     amp = 1e-4 * L
 
-    def damping(v, dv):  # Rayleigh: a M + b K0, K0 the small-strain stiffness (as skinfem.problem's)
-        e = kin.small_strain(v)
-        sigma = 2 * MU * ufl.dev(e) + KAPPA * ufl.tr(e) * ufl.Identity(3)
+    def damping(v, dv):  # Rayleigh: a M + b K0, K0 the small-strain stiffness (skinfem.problem's terms)
+        sigma = small_strain_stress(kin.small_strain(v), MU, KAPPA)
         stiffness = ufl.inner(sigma, kin.small_strain(dv)) * ufl.dx(metadata={"quadrature_degree": 4})
         return damping_per_s * mass(v, dv) + stiffness_damping_s * stiffness
     stepper = GeneralizedAlpha(u, energy, mass, bcs, lambda t: None, scheme=scheme, rho_inf=rho_inf,
